@@ -1,0 +1,11 @@
+"""Olaf RL: the control side of "Olaf: Bringing an Animated Character to Life in the Physical World".
+
+The data folders (``envs/``, ``rewards/``, ``robots/``) live at the repository root, beside
+``src/``; the package is installed in editable mode (``pip install -e .``) so it finds them.
+Set ``OLAF_ROOT`` to point somewhere else.
+"""
+
+from olaf.paths import ENVS_DIR, REPO_ROOT, REWARDS_DIR, ROBOTS_DIR
+
+__all__ = ["ENVS_DIR", "REPO_ROOT", "REWARDS_DIR", "ROBOTS_DIR"]
+__version__ = "0.1.0"

@@ -1,0 +1,10 @@
+"""Where the repository's data folders are."""
+
+import os
+from pathlib import Path
+
+REPO_ROOT = Path(os.environ.get("OLAF_ROOT", Path(__file__).resolve().parents[2]))
+ENVS_DIR = REPO_ROOT / "envs"
+REWARDS_DIR = REPO_ROOT / "rewards"
+ROBOTS_DIR = REPO_ROOT / "robots"
+CACHE_DIR = Path(os.environ.get("OLAF_CACHE", REPO_ROOT / "robots" / "olaf" / "cache"))

@@ -1,4 +1,4 @@
-"""Olaf RL: the control side of "Olaf: Bringing an Animated Character to Life in the Physical World".
+"""Olaf RL: the control side of the Olaf paper (Disney Research) in simulation.
 
 The data folders (``envs/``, ``rewards/``, ``robots/``) live at the repository root, beside
 ``src/``; the package is installed in editable mode (``pip install -e .``) so it finds them.

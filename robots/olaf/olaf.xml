@@ -158,14 +158,14 @@
 
       <!-- Neck: pitch nearest the body (it carries the head's gravity moment), then yaw, then roll,
            all inside the slim costumed neck under the heavy head. -->
-      <body name="neck_pitch_link" pos="0 0 0.204">
+      <body name="neck_pitch_link" pos="0 0 0.18">
         <joint name="neck_pitch" axis="0 1 0" range="-0.9 0.5" armature="0.0045" damping="0.016"/>
         <geom name="neck_pitch_link" class="mech" type="cylinder" size="0.03 0.025" zaxis="0 1 0"
               mass="0.2"/>
-        <body name="neck_yaw_link" pos="0 0 0.05">
+        <body name="neck_yaw_link" pos="0 0 0.062">
           <joint name="neck_yaw" axis="0 0 1" range="-1.2 1.2" armature="0.0045" damping="0.016"/>
           <geom name="neck_yaw_link" class="mech" type="cylinder" size="0.03 0.02" mass="0.2"/>
-          <body name="head" pos="0 0 0.05">
+          <body name="head" pos="0 0 0.062">
             <joint name="neck_roll" axis="1 0 0" range="-0.4 0.4" armature="0.0045" damping="0.016"/>
             <geom name="head" class="shell" type="ellipsoid" size="0.14 0.115 0.1" pos="0 0 0.083"
                   mass="2.05"/>

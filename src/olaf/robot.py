@@ -73,7 +73,9 @@ class Robot:
         return tuple(group)
 
     def qpos_ids(self, group) -> np.ndarray:
-        return np.array([self.model.joint(n).qposadr[0] for n in self._names(group)], dtype=np.int64)
+        return np.array(
+            [self.model.joint(n).qposadr[0] for n in self._names(group)], dtype=np.int64
+        )
 
     def dof_ids(self, group) -> np.ndarray:
         return np.array([self.model.joint(n).dofadr[0] for n in self._names(group)], dtype=np.int64)
@@ -101,7 +103,11 @@ class Robot:
         """Geoms of one body that take part in collisions."""
         m = self.model
         b = self.body_id(body)
-        ids = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        ids = [
+            g
+            for g in range(m.ngeom)
+            if m.geom_bodyid[g] == b and (m.geom_contype[g] or m.geom_conaffinity[g])
+        ]
         return np.array(ids, dtype=np.int64)
 
     def foot_geom_ids(self, side: str) -> np.ndarray:
@@ -235,3 +241,86 @@ def _check_consistency(robot: Robot) -> None:
     for i in range(m.nu):
         if m.joint(m.actuator_trnid[i, 0]).name != names[i]:
             raise ValueError(f"actuator {names[i]!r} does not drive the joint of the same name")
+
+
+def standing_height(robot: Robot, key: str = "stand") -> float:
+    """Top of the highest geom above the ground at a keyframe (the paper's 88.7 cm, no hair)."""
+    m = robot.model
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key(key).id)
+    mujoco.mj_forward(m, d)
+    top = -np.inf
+    for g in range(m.ngeom):
+        if m.geom_bodyid[g] == 0:
+            continue
+        R = d.geom_xmat[g].reshape(3, 3)
+        s, t = m.geom_size[g], m.geom_type[g]
+        if t == mujoco.mjtGeom.mjGEOM_SPHERE:
+            ext = s[0]
+        elif t == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+            ext = np.sqrt(np.sum((R[2] * s) ** 2))
+        elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            ext = abs(R[2, 2]) * s[1] + s[0]
+        elif t == mujoco.mjtGeom.mjGEOM_BOX:
+            ext = np.sum(np.abs(R[2] * s))
+        elif t == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            ext = abs(R[2, 2]) * s[1] + np.sqrt(max(0.0, 1 - R[2, 2] ** 2)) * s[0]
+        else:
+            continue
+        top = max(top, d.geom_xpos[g][2] + ext)
+    return float(top)
+
+
+def hold_stand_under_pd(robot: Robot, seconds: float = 3.0) -> dict[str, float]:
+    """Hold `stand` with the backbone PD gains of params.yaml in C MuJoCo; report how it went."""
+    m = robot.model
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("stand").id)
+    p = robot.actuator_params("backbone")
+    q0 = robot.default_joint_pos("backbone")
+    qi, vi, ai = (
+        robot.qpos_ids("backbone"),
+        robot.dof_ids("backbone"),
+        robot.actuator_ids("backbone"),
+    )
+    d.ctrl[robot.actuator_ids("show")] = robot.default_joint_pos("show")
+    z0, dz = d.qpos[2], 0.0
+    for _ in range(int(round(seconds / m.opt.timestep))):
+        tau = p["kp"] * (q0 - d.qpos[qi]) - p["kd"] * d.qvel[vi]
+        d.ctrl[ai] = np.clip(tau, -p["tau_max"], p["tau_max"])
+        mujoco.mj_step(m, d)
+        dz = max(dz, abs(d.qpos[2] - z0))
+    tilt = np.degrees(np.arccos(np.clip(d.xmat[robot.body_id("torso")][8], -1, 1)))
+    return {"max_height_change_m": float(dz), "final_tilt_deg": float(tilt)}
+
+
+def main() -> None:
+    """`python -m olaf.robot`: print the model's vital numbers and check that it stands."""
+    robot = load_robot()
+    m = robot.model
+    print(f"Olaf model: {robot.xml_path}")
+    print(
+        f"  actuated DoF      {m.nu} "
+        f"(backbone {len(GROUPS['backbone'])}, show {len(GROUPS['show'])})"
+    )
+    print(f"  total mass        {robot.total_mass:.2f} kg   (paper 14.9 kg)")
+    print(f"  standing height   {standing_height(robot):.3f} m  (paper 0.887 m, without hair)")
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("look_up").id)
+    mujoco.mj_forward(m, d)
+    tau = d.qfrc_bias[robot.dof_ids(["neck_pitch"])[0]]
+    print(f"  neck pitch gravity torque at look_up  {abs(tau):.2f} N m")
+    print("  bodies:")
+    for b in range(1, m.nbody):
+        print(f"    {m.body(b).name:22s} {m.body_mass[b]:6.3f} kg")
+    res = hold_stand_under_pd(robot)
+    ok = res["max_height_change_m"] < 0.02 and res["final_tilt_deg"] < 10
+    print(
+        f"  PD holds stand 3 s: height change {100 * res['max_height_change_m']:.1f} cm, "
+        f"tilt {res['final_tilt_deg']:.1f} deg -> {'OK' if ok else 'FAILED'}"
+    )
+    raise SystemExit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()

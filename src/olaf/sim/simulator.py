@@ -1,0 +1,630 @@
+"""Batched MuJoCo-Warp simulator of Olaf: one compiled model, ``num_worlds`` worlds.
+
+One ``step`` is one policy step (50 Hz): ``decimation`` = 12 substeps at 600 Hz of
+
+    actuator pipeline (hold, low-pass, PD, limits, thermal) -> mjw.step -> per-substep accumulators
+
+followed by a kinematics refresh so positions and velocities seen by torch match the new state.
+The whole loop is recorded once as a graph (``wp.ScopedCapture``; a CUDA graph on GPUs, Warp's
+API capture on the CPU device) and replayed: no host synchronisation inside a step. Everything the
+graph touches is allocated here once; torch sees it through zero-copy views (``views``,
+``accum``). Write into those tensors, never rebind the warp arrays behind them.
+
+Timing of what the accumulators see. mjw.step evaluates positions, contacts and body velocities
+at the start of a substep and then integrates, so after substep k the contacts and ``cvel`` are
+those of the state before that substep (one substep behind qpos/qvel). Contact flags therefore
+cover the states at substeps 0..11 of the policy step. Foot velocities are read after substeps
+1..11 and once more after the final refresh, so the 12 velocity changes of a policy step are
+exactly v(t_1) - v(t_0) ... v(t_12) - v(t_11), none lagging into the next step.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import gc
+from dataclasses import dataclass
+
+import mujoco
+import mujoco_warp as mjw
+import numpy as np
+import torch
+import warp as wp
+
+from olaf.actuators import (
+    DECIMATION,
+    LOWPASS_CUTOFF_HZ,
+    PARAM_NAMES,
+    ActuatorIndex,
+    ActuatorPipeline,
+    pipeline_params,
+)
+from olaf.sim import kernels
+from olaf.sim.fields import DEFAULT_RANDOMIZED, batch_sizes, set_const_groups
+
+# Overflow bits that mean "a buffer was too small": the results are wrong, so they raise.
+_BUFFER_OVERFLOWS = {
+    mjw.OverflowType.NEFC: "njmax (constraint rows per world)",
+    mjw.OverflowType.NJMAX_NNZ: "njmax (constraint Jacobian non-zeros follow njmax)",
+    mjw.OverflowType.BROADPHASE: "nconmax (contacts per world; one buffer holds nconmax x nworld)",
+    mjw.OverflowType.NARROWPHASE: "nconmax (contacts per world; one buffer holds nconmax x nworld)",
+    mjw.OverflowType.CCD: "nconmax (convex collision contacts)",
+}
+# The solver's iteration limits are reached routinely with few iterations: not an error, and not
+# worth a device printf per world per substep.
+_WARN_OVERFLOW = int(sum(int(b) for b in _BUFFER_OVERFLOWS))
+
+
+class SimulationOverflowError(RuntimeError):
+    """A contact or constraint buffer overflowed; the message names the setting to raise."""
+
+
+def default_device() -> str:
+    """'cuda:0' when Warp sees a GPU, else Warp's CPU device."""
+    return "cuda:0" if wp.is_cuda_available() else "cpu"
+
+
+def _default_nconmax(robot) -> int:
+    """Contacts one world can make: each foot sphere with the floor and the other foot's spheres,
+    plus up to 4 (a box on a plane) per termination shell on the floor; doubled for margin."""
+    nfoot = len(robot.foot_geom_ids("left")) + len(robot.foot_geom_ids("right"))
+    ncross = len(robot.foot_geom_ids("left")) * len(robot.foot_geom_ids("right"))
+    return 2 * (nfoot + ncross + 4 * len(robot.termination_geom_ids))
+
+
+def _default_njmax(model: mujoco.MjModel, nconmax: int) -> int:
+    """Constraint rows: 2 (condim - 1) = 4 per pyramidal contact, a friction-loss row per dof, and a
+    limit row per joint."""
+    return 4 * nconmax + model.nv + model.njnt
+
+
+@dataclass
+class SimViews:
+    """Zero-copy torch views of the simulator state (world-major, SI units, MuJoCo conventions)."""
+
+    qpos: torch.Tensor  # (nworld, nq)
+    qvel: torch.Tensor  # (nworld, nv)
+    ctrl: (
+        torch.Tensor
+    )  # (nworld, nu): backbone = torque written by the pipeline, show = servo targets
+    show_targets: torch.Tensor  # (nworld, 10) view into ctrl: the show-function servo targets (rad)
+    act: torch.Tensor
+    xpos: torch.Tensor  # (nworld, nbody, 3)
+    xquat: torch.Tensor  # (nworld, nbody, 4) w, x, y, z
+    xmat: torch.Tensor  # (nworld, nbody, 3, 3)
+    xipos: torch.Tensor
+    site_xpos: torch.Tensor
+    subtree_com: torch.Tensor  # (nworld, nbody, 3)
+    cvel: (
+        torch.Tensor
+    )  # (nworld, nbody, 6): [omega; v] of each body at subtree_com of its root, world axes
+    sensordata: torch.Tensor
+    xfrc_applied: torch.Tensor  # (nworld, nbody, 6): [force; torque] at the body's CoM, world axes
+    qfrc_applied: torch.Tensor
+    time: torch.Tensor
+    # Contacts of the last substep, all worlds in one buffer; valid rows are the first nacon[0].
+    nacon: torch.Tensor
+    contact_worldid: torch.Tensor
+    contact_geom: torch.Tensor
+    contact_dist: torch.Tensor
+    contact_pos: torch.Tensor
+    contact_frame: torch.Tensor
+    # Actuator pipeline state (nworld, 15), backbone order.
+    q_target: torch.Tensor  # the new policy targets (write with set_targets)
+    q_target_prev: torch.Tensor
+    filtered_target: torch.Tensor
+    temperature: torch.Tensor  # degC
+    # Health: sticky per world until reset.
+    diverged: torch.Tensor  # (nworld,) bool
+    diverged_step: torch.Tensor  # (nworld,) int: value of step_count when it was flagged
+    step_count: torch.Tensor  # (1,) int: policy steps since construction
+
+
+@dataclass
+class StepAccumulators:
+    """Quantities gathered over the substeps of the last policy step (torch views)."""
+
+    foot_dvz_sq: torch.Tensor  # (nworld, 2) left, right: sum over substeps of dv_z^2 (m^2/s^2)
+    foot_dvz_sq_clipped: torch.Tensor  # (nworld, 2): sum of min(dv_z^2, dv_max^2)
+    foot_vz: torch.Tensor  # (nworld, 2): sole vertical velocity at the end of the step
+    foot_contact: torch.Tensor  # (nworld, 2) bool: foot touched the ground in any substep
+    foot_foot_contact: torch.Tensor  # (nworld,) bool: the feet touched each other in any substep
+    termination_contact: torch.Tensor  # (nworld,) bool: a termination body touched the ground
+    torque: torch.Tensor  # (nworld, 15): applied torque of the last substep
+    torque_sq_mean: torch.Tensor  # (nworld, 15): mean over the 12 substeps of tau^2
+    temperature_rate: torch.Tensor  # (nworld, 15): (T_end - T_start) / policy dt
+
+
+class Simulator:
+    """``num_worlds`` Olaf worlds in MuJoCo-Warp with the actuator pipeline in the substep loop."""
+
+    def __init__(
+        self,
+        robot,
+        num_worlds: int,
+        device: str | None = None,
+        nconmax: int | None = None,
+        njmax: int | None = None,
+        decimation: int = DECIMATION,
+        lowpass_cutoff_hz: float | None = LOWPASS_CUTOFF_HZ,
+        randomized_fields: tuple[str, ...] = DEFAULT_RANDOMIZED,
+        impact_dv_max: float = 1.0,
+        qvel_limit: float = 1.0e3,
+        use_graph: bool = True,
+        init_key: str = "stand",
+    ):
+        self.robot = robot
+        self.num_worlds = int(num_worlds)
+        self.device = wp.get_device(device or default_device())
+        self.torch_device = torch.device(
+            "cpu" if self.device.is_cpu else f"cuda:{self.device.ordinal}"
+        )
+        self.decimation = int(decimation)
+        self.physics_dt = float(robot.model.opt.timestep)
+        self.dt = self.physics_dt * self.decimation
+        self.qvel_limit = float(qvel_limit)
+        self.nconmax = int(nconmax if nconmax is not None else _default_nconmax(robot))
+        self.njmax = int(njmax if njmax is not None else _default_njmax(robot.model, self.nconmax))
+
+        # A private copy of the compiled model for the device. The pipeline's clip is the torque
+        # limit; MuJoCo's ctrlrange clamp would cut randomized limits above nominal and desync
+        # the torque the thermal model integrates, so it is off for the backbone here.
+        mjm = copy.copy(robot.model)
+        self.backbone = ActuatorIndex.from_robot(robot)
+        mjm.actuator_ctrllimited[self.backbone.ctrl_adr] = 0
+        self.mj_model = mjm
+        self._mjd0 = mujoco.MjData(mjm)
+        mujoco.mj_resetDataKeyframe(mjm, self._mjd0, mjm.key(init_key).id)
+        mujoco.mj_forward(mjm, self._mjd0)
+        self.init_qpos = self._mjd0.qpos.copy()
+
+        self.randomized_fields = tuple(randomized_fields)
+        with self._scoped():
+            self.model = mjw.put_model(
+                mjm, batch_sizes=batch_sizes(self.randomized_fields, self.num_worlds, mjm)
+            )
+            self.model.opt.warn_overflow = _WARN_OVERFLOW
+            if self.device.is_cuda:
+                self.model.opt.graph_conditional = wp.is_conditional_graph_supported()
+            self.data = mjw.put_data(
+                mjm, self._mjd0, nworld=self.num_worlds, nconmax=self.nconmax, njmax=self.njmax
+            )
+
+        self.pipeline = ActuatorPipeline(
+            pipeline_params(robot),
+            self.backbone,
+            self.num_worlds,
+            self.physics_dt,
+            device=self.device,
+            decimation=self.decimation,
+            lowpass_cutoff_hz=lowpass_cutoff_hz,
+        )
+        self._alloc_accumulators(impact_dv_max)
+        self._make_views()
+        self._field_defaults = {
+            name: self._field_view(name)[0].clone() for name in self.field_names
+        }
+
+        # CUDA: capture and replay on a torch-created stream shared by warp (capture cannot run on
+        # the legacy default stream); step() orders it against the caller's stream on the device.
+        self._torch_stream = torch.cuda.Stream(self.torch_device) if self.device.is_cuda else None
+        self._wp_stream = wp.stream_from_torch(self._torch_stream) if self.device.is_cuda else None
+
+        all_worlds = torch.arange(self.num_worlds, device=self.torch_device)
+        self.reset(all_worlds)
+        self.graph = None
+        if use_graph:
+            self.capture()
+
+    # -----------------------------------------------------------------------------------------
+    # Construction helpers.
+
+    @contextlib.contextmanager
+    def _scoped(self):
+        """Warp device (mjw reads the default device) and, on CUDA, the simulator's stream."""
+        with wp.ScopedDevice(self.device):
+            if self._stream_ready():
+                cur = torch.cuda.current_stream(self.torch_device)
+                self._torch_stream.wait_stream(cur)  # see the caller's writes
+                with wp.ScopedStream(self._wp_stream):
+                    yield
+                cur.wait_stream(self._torch_stream)  # the caller sees ours
+            else:
+                yield
+
+    def _stream_ready(self) -> bool:
+        return getattr(self, "_wp_stream", None) is not None
+
+    def _alloc_accumulators(self, impact_dv_max: float) -> None:
+        n, dev = self.num_worlds, self.device
+        m, robot = self.mj_model, self.robot
+        role = np.zeros(m.ngeom, dtype=np.int32)
+        collides = (m.geom_contype != 0) | (m.geom_conaffinity != 0)
+        role[(m.geom_bodyid == 0) & collides] |= kernels.GROUND
+        role[robot.foot_geom_ids("left")] |= kernels.LEFT_FOOT
+        role[robot.foot_geom_ids("right")] |= kernels.RIGHT_FOOT
+        role[robot.termination_geom_ids] |= kernels.TERMINATION
+        self._geom_role = wp.array(role, dtype=int, device=dev)
+        self._foot_body = wp.array(robot.foot_body_ids.astype(np.int32), dtype=int, device=dev)
+        self._foot_site = wp.array(robot.foot_site_ids.astype(np.int32), dtype=int, device=dev)
+        self._dv_max = wp.array([impact_dv_max], dtype=float, device=dev)
+
+        self._foot_vz = wp.zeros((n, 2), dtype=float, device=dev)
+        self._dvz_sq = wp.zeros((n, 2), dtype=float, device=dev)
+        self._dvz_sq_clipped = wp.zeros((n, 2), dtype=float, device=dev)
+        self._foot_contact = wp.zeros((n, 2), dtype=wp.bool, device=dev)
+        self._foot_foot = wp.zeros(n, dtype=wp.bool, device=dev)
+        self._term_contact = wp.zeros(n, dtype=wp.bool, device=dev)
+        self._diverged = wp.zeros(n, dtype=wp.bool, device=dev)
+        self._diverged_step = wp.full(n, -1, dtype=int, device=dev)
+        self._step_count = wp.zeros(1, dtype=int, device=dev)
+
+    def _make_views(self) -> None:
+        t, d, p = wp.to_torch, self.data, self.pipeline
+        ctrl = t(d.ctrl)
+        show = self.robot.actuator_ids("show")
+        if len(show) and not np.array_equal(show, np.arange(show[0], show[0] + len(show))):
+            raise ValueError("show-function actuators must be contiguous for the show_targets view")
+        self.show_actuator_slice = (
+            slice(int(show[0]), int(show[-1]) + 1) if len(show) else slice(0, 0)
+        )
+        self.views = SimViews(
+            qpos=t(d.qpos),
+            qvel=t(d.qvel),
+            ctrl=ctrl,
+            show_targets=ctrl[:, self.show_actuator_slice],
+            act=t(d.act),
+            xpos=t(d.xpos),
+            xquat=t(d.xquat),
+            xmat=t(d.xmat),
+            xipos=t(d.xipos),
+            site_xpos=t(d.site_xpos),
+            subtree_com=t(d.subtree_com),
+            cvel=t(d.cvel),
+            sensordata=t(d.sensordata),
+            xfrc_applied=t(d.xfrc_applied),
+            qfrc_applied=t(d.qfrc_applied),
+            time=t(d.time),
+            nacon=t(d.nacon),
+            contact_worldid=t(d.contact.worldid),
+            contact_geom=t(d.contact.geom),
+            contact_dist=t(d.contact.dist),
+            contact_pos=t(d.contact.pos),
+            contact_frame=t(d.contact.frame),
+            q_target=p.targets,
+            q_target_prev=p.target_prev,
+            filtered_target=p.filtered_target,
+            temperature=p.temperature,
+            diverged=t(self._diverged),
+            diverged_step=t(self._diverged_step),
+            step_count=t(self._step_count),
+        )
+        self.accum = StepAccumulators(
+            foot_dvz_sq=t(self._dvz_sq),
+            foot_dvz_sq_clipped=t(self._dvz_sq_clipped),
+            foot_vz=t(self._foot_vz),
+            foot_contact=t(self._foot_contact),
+            foot_foot_contact=t(self._foot_foot),
+            termination_contact=t(self._term_contact),
+            torque=p.torque,
+            torque_sq_mean=p.torque_sq_mean,
+            temperature_rate=p.temperature_rate,
+        )
+        self._overflow = t(d.overflow)
+
+    # -----------------------------------------------------------------------------------------
+    # The policy step: what the graph records.
+
+    def _launch_contact_flags(self) -> None:
+        d = self.data
+        wp.launch(
+            kernels.contact_flags,
+            dim=d.naconmax,
+            inputs=[
+                d.nacon,
+                d.contact.geom,
+                d.contact.worldid,
+                d.contact.dist,
+                d.contact.includemargin,
+                d.contact.type,
+                self._geom_role,
+            ],
+            outputs=[self._foot_contact, self._foot_foot, self._term_contact],
+        )
+
+    def _launch_foot_velocity(self, first: bool, init: bool = False) -> None:
+        d = self.data
+        wp.launch(
+            kernels.foot_velocity,
+            dim=(self.num_worlds, 2),
+            inputs=[
+                first,
+                init,
+                self._foot_body,
+                self._foot_site,
+                self.model.body_rootid,
+                d.cvel,
+                d.subtree_com,
+                d.site_xpos,
+                self._dv_max,
+            ],
+            outputs=[self._foot_vz, self._dvz_sq, self._dvz_sq_clipped],
+        )
+
+    def _refresh_kinematics(self) -> None:
+        """Positions, frames, subtree CoMs and body velocities of the current qpos/qvel."""
+        mjw.kinematics(self.model, self.data)
+        mjw.com_pos(self.model, self.data)
+        mjw.com_vel(self.model, self.data)
+
+    def _launch_policy_step(self) -> None:
+        m, d = self.model, self.data
+        self._foot_contact.zero_()
+        self._foot_foot.zero_()
+        self._term_contact.zero_()
+        for k in range(self.decimation):
+            self.pipeline.launch(k, d.qpos, d.qvel, d.ctrl)
+            mjw.step(m, d)
+            self._launch_contact_flags()
+            if k >= 1:  # after substep 0, cvel is the state the previous step already read
+                self._launch_foot_velocity(first=(k == 1))
+        self._refresh_kinematics()
+        self._launch_foot_velocity(first=(self.decimation == 1))
+        wp.launch(
+            kernels.check_health,
+            dim=self.num_worlds,
+            inputs=[m.nq, m.nv, self.qvel_limit, d.qpos, d.qvel, self._step_count],
+            outputs=[self._diverged, self._diverged_step],
+        )
+        wp.launch(kernels.count_step, dim=1, inputs=[self._step_count])
+
+    def capture(self) -> None:
+        """Record the policy step as a graph (again, e.g. after arrays had to be replaced)."""
+        snapshot = self._snapshot()
+        with self._scoped():
+            self._launch_policy_step()  # loads every module before capture; state restored below
+        self._restore(snapshot)
+        gc_enabled = gc.isenabled()
+        gc.disable()  # a collection during capture has corrupted graphs (mjlab, mujoco_warp issues)
+        try:
+            with self._scoped():
+                with wp.ScopedCapture(device=self.device, stream=self._wp_stream) as capture:
+                    self._launch_policy_step()
+            self.graph = capture.graph
+        finally:
+            if gc_enabled:
+                gc.enable()
+
+    def set_targets(self, q_target: torch.Tensor) -> None:
+        """New backbone joint position targets (nworld, 15), rad, for the next step."""
+        self.views.q_target.copy_(q_target)
+
+    def step(self, q_target: torch.Tensor | None = None) -> None:
+        """Advance one policy step (decimation physics substeps)."""
+        if q_target is not None:
+            self.set_targets(q_target)
+        with self._scoped():
+            if self.graph is not None:
+                wp.capture_launch(self.graph, stream=self._wp_stream)
+            else:
+                self._launch_policy_step()
+
+    def forward(self) -> None:
+        """Full mjw.forward, all worlds: contacts, constraint forces, sensors of this state."""
+        with self._scoped():
+            mjw.forward(self.model, self.data)
+
+    # -----------------------------------------------------------------------------------------
+    # Reset.
+
+    def world_ids(self, worlds) -> torch.Tensor:
+        """Indices (long) from a bool mask (nworld,), an index tensor/array/list, or None (all)."""
+        if worlds is None:
+            return torch.arange(self.num_worlds, device=self.torch_device)
+        ids = torch.as_tensor(worlds, device=self.torch_device)
+        if ids.dtype == torch.bool:
+            if ids.shape != (self.num_worlds,):
+                raise ValueError(
+                    f"world mask must have shape ({self.num_worlds},), got {tuple(ids.shape)}"
+                )
+            ids = ids.nonzero().squeeze(-1)  # host sync: pass indices to avoid it
+        return ids.long().reshape(-1)
+
+    def reset(
+        self,
+        worlds=None,
+        qpos: torch.Tensor | None = None,
+        qvel: torch.Tensor | None = None,
+        temperature: torch.Tensor | None = None,
+        q_target: torch.Tensor | None = None,
+    ) -> None:
+        """Put the given worlds into a state; the other worlds' state is untouched.
+
+        qpos (n, nq) defaults to the init keyframe, qvel to zero, temperature (n, 15) to each
+        world's ambient, q_target (the held backbone targets and filter state) to the backbone
+        joint positions of qpos; show-function targets become the show joints' positions. Applied
+        forces, warm start and time are cleared, as are accumulators and divergence flags. Then
+        kinematics and body velocities are recomputed for all worlds (for the untouched worlds
+        this reproduces the same values: their state did not change).
+        """
+        ids = self.world_ids(worlds)
+        n, v = len(ids), self.views
+        if qpos is None:
+            qpos = torch.as_tensor(
+                self.init_qpos, dtype=torch.float32, device=self.torch_device
+            ).expand(n, -1)
+        qpos = torch.as_tensor(qpos, dtype=torch.float32, device=self.torch_device).reshape(n, -1)
+        backbone_q = qpos[:, torch.as_tensor(self.backbone.qpos_adr, device=self.torch_device)]
+        if q_target is None:
+            q_target = backbone_q
+        with torch.no_grad():
+            v.qpos[ids] = qpos
+            v.qvel[ids] = (
+                0.0
+                if qvel is None
+                else torch.as_tensor(qvel, dtype=torch.float32, device=self.torch_device)
+            )
+            v.act[ids] = 0.0
+            v.ctrl[ids] = 0.0
+            show_q = qpos[:, torch.as_tensor(self.robot.qpos_ids("show"), device=self.torch_device)]
+            v.show_targets[ids] = show_q
+            v.xfrc_applied[ids] = 0.0
+            v.qfrc_applied[ids] = 0.0
+            v.time[ids] = 0.0
+            wp.to_torch(self.data.qacc_warmstart)[ids] = 0.0
+            self.pipeline.reset(ids, q_target, temperature)
+            for a in (
+                self.accum.foot_dvz_sq,
+                self.accum.foot_dvz_sq_clipped,
+                self.accum.foot_contact,
+            ):
+                a[ids] = 0
+            self.accum.foot_foot_contact[ids] = False
+            self.accum.termination_contact[ids] = False
+            v.diverged[ids] = False
+            v.diverged_step[ids] = -1
+        with self._scoped():
+            self._refresh_kinematics()
+            self._launch_foot_velocity(first=True, init=True)
+
+    # -----------------------------------------------------------------------------------------
+    # Per-world model fields (absolute values; defaults kept).
+
+    @property
+    def field_names(self) -> tuple[str, ...]:
+        return self.randomized_fields + PARAM_NAMES
+
+    def _field_view(self, name: str) -> torch.Tensor:
+        if name in PARAM_NAMES:
+            return self.pipeline.params[name]
+        if name not in self.randomized_fields:
+            raise KeyError(
+                f"{name!r} is not a per-world field of this simulator; add it to randomized_fields "
+                f"(batched at construction). Per-world fields: {self.field_names}"
+            )
+        return wp.to_torch(getattr(self.model, name))
+
+    def get_field(self, name: str) -> torch.Tensor:
+        """The per-world values (nworld, n, ...) of a field, as a view."""
+        return self._field_view(name)
+
+    def field_default(self, name: str) -> torch.Tensor:
+        return self._field_defaults[name]
+
+    def set_field(
+        self, name: str, worlds, values, element_ids=None, update_constants: bool = True
+    ) -> None:
+        """Write absolute ``values`` into field ``name`` for the given worlds (and elements).
+
+        values broadcast (numpy rules, trailing dimensions first) to (n_worlds, n_elements, ...):
+        one value per world is (n_worlds, 1). Mass, centre of mass, inertia and
+        armature changes recompute MuJoCo's derived constants (mjw.set_const, all worlds; a few
+        hundred small launches): randomize several fields with update_constants=False and call
+        ``update_constants`` once. Actuator fields (kp, kd, tau_max, ...) take effect next substep.
+        """
+        view = self._field_view(name)
+        ids = self.world_ids(worlds)
+        values = torch.as_tensor(values, dtype=view.dtype, device=self.torch_device)
+        with torch.no_grad():
+            if element_ids is None:
+                view[ids] = values
+            else:
+                el = torch.as_tensor(element_ids, device=self.torch_device).long().reshape(-1)
+                view[ids[:, None], el[None, :]] = values
+        if update_constants and name in self.randomized_fields:
+            self.update_constants((name,))
+
+    def reset_field_to_default(self, name: str, worlds=None, update_constants: bool = True) -> None:
+        self.set_field(name, worlds, self._field_defaults[name], update_constants=update_constants)
+
+    def update_constants(self, fields=None) -> None:
+        """Recompute derived model constants after inertial fields changed (mjw.set_const)."""
+        groups = set_const_groups(self.randomized_fields if fields is None else fields)
+        if groups == mjw.SetConstGroup.NONE:
+            return
+        with self._scoped():
+            mjw.set_const(self.model, self.data, groups=groups, restore=True)
+            self._refresh_kinematics()
+
+    # -----------------------------------------------------------------------------------------
+    # Forces, parameters, health.
+
+    def set_external_wrench(self, body_ids, force=None, torque=None, worlds=None) -> None:
+        """Set (not add) force and/or torque (n_worlds, n_bodies, 3), N and N m, world axes, at the
+        bodies' CoM; it persists until changed (pushes: set, then zero later)."""
+        ids = self.world_ids(worlds)
+        b = torch.as_tensor(body_ids, device=self.torch_device).long().reshape(-1)
+        x = self.views.xfrc_applied
+        with torch.no_grad():
+            if force is not None:
+                x[ids[:, None], b[None, :], 0:3] = torch.as_tensor(
+                    force, dtype=x.dtype, device=self.torch_device
+                )
+            if torque is not None:
+                x[ids[:, None], b[None, :], 3:6] = torch.as_tensor(
+                    torque, dtype=x.dtype, device=self.torch_device
+                )
+
+    def set_impact_dv_max(self, dv_max: float) -> None:
+        """Saturation of the per-substep foot velocity change in foot_dvz_sq_clipped (m/s)."""
+        wp.to_torch(self._dv_max).fill_(float(dv_max))
+
+    def check(self, raise_on_overflow: bool = True) -> torch.Tensor:
+        """Check buffers and health (one host sync: call every N steps, not inside a step).
+
+        Raises SimulationOverflowError naming the setting to raise when a contact or constraint
+        buffer overflowed in any world since construction. Returns the (nworld,) bool mask of
+        diverged worlds (non-finite state or |qvel| > qvel_limit; ``views.diverged_step`` says
+        when), for the environment to reset; the mask is also available without a sync as
+        ``views.diverged``.
+        """
+        overflow = self._overflow.cpu().numpy()
+        if raise_on_overflow:
+            for bit, setting in _BUFFER_OVERFLOWS.items():
+                worlds = np.flatnonzero(overflow & int(bit))
+                if len(worlds):
+                    raise SimulationOverflowError(
+                        f"MuJoCo-Warp {bit.name} overflow in {len(worlds)} world(s) "
+                        f"(first {worlds[:8].tolist()}) "
+                        f"with nconmax={self.nconmax}, njmax={self.njmax}: raise {setting}."
+                    )
+        return self.views.diverged.clone()
+
+    def diverged_report(self) -> list[tuple[int, int]]:
+        """(world, step) pairs of the flagged worlds (host sync)."""
+        mask = self.views.diverged.cpu().numpy()
+        steps = self.views.diverged_step.cpu().numpy()
+        return [(int(w), int(steps[w])) for w in np.flatnonzero(mask)]
+
+    # -----------------------------------------------------------------------------------------
+    # State snapshots (graph warm-up, check_graph, tests).
+
+    def _state_views(self) -> list[torch.Tensor]:
+        v, p, a = self.views, self.pipeline, self.accum
+        t = wp.to_torch
+        d = self.data
+        return [
+            v.qpos, v.qvel, v.act, v.ctrl, v.time, v.xfrc_applied, v.qfrc_applied,
+            t(d.qacc_warmstart), self._overflow,
+            p.target_prev, p.targets, p.filtered_target, p.temperature,
+            t(p._temperature_start), p.torque, p.torque_sq_mean, p.temperature_rate,
+            a.foot_dvz_sq, a.foot_dvz_sq_clipped, a.foot_vz, a.foot_contact, a.foot_foot_contact,
+            a.termination_contact, v.diverged, v.diverged_step, v.step_count,
+        ]  # fmt: skip
+
+    def _snapshot(self) -> list[torch.Tensor]:
+        self._sync()
+        return [x.clone() for x in self._state_views()]
+
+    def _restore(self, snapshot: list[torch.Tensor]) -> None:
+        with torch.no_grad():
+            for dst, src in zip(self._state_views(), snapshot, strict=True):
+                dst.copy_(src)
+        with self._scoped():
+            self._refresh_kinematics()
+        self._sync()
+
+    def _sync(self) -> None:
+        wp.synchronize_device(self.device)
+        if self.device.is_cuda:
+            torch.cuda.synchronize(self.torch_device)

@@ -24,13 +24,13 @@ def check_graph(
         raise AssertionError(
             "the simulator has no captured graph (use_graph=False or capture failed)"
         )
-    start = sim._snapshot()
+    start = sim.save_state()
     if q_target is not None:
         sim.set_targets(q_target)
     targets = sim.views.q_target.clone()
 
     def run(use_graph: bool) -> tuple[dict[str, torch.Tensor], float]:
-        sim._restore(start)
+        sim.load_state(start)
         sim.set_targets(targets)
         graph, sim.graph = sim.graph, (sim.graph if use_graph else None)
         try:
@@ -51,7 +51,7 @@ def check_graph(
 
     eager, eager_s = run(False)
     graph, graph_s = run(True)
-    sim._restore(start)
+    sim.load_state(start)
 
     diffs = {k: float((eager[k].double() - graph[k].double()).abs().max()) for k in eager}
     report = {

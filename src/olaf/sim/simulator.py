@@ -50,9 +50,10 @@ _BUFFER_OVERFLOWS = {
     mjw.OverflowType.NARROWPHASE: "nconmax (contacts per world; one buffer holds nconmax x nworld)",
     mjw.OverflowType.CCD: "nconmax (convex collision contacts)",
 }
-# The solver's iteration limits are reached routinely with few iterations: not an error, and not
-# worth a device printf per world per substep.
-_WARN_OVERFLOW = int(sum(int(b) for b in _BUFFER_OVERFLOWS))
+# Device printfs: only the contact-buffer ones, which world 0 alone prints. The others print once
+# per world per substep (thousands of lines); their bits are set anyway and ``check`` reports them.
+# The solver's iteration limits are reached routinely with few iterations: not an error.
+_WARN_OVERFLOW = int(mjw.OverflowType.BROADPHASE | mjw.OverflowType.NARROWPHASE)
 
 
 class SimulationOverflowError(RuntimeError):
@@ -151,6 +152,7 @@ class Simulator:
         impact_dv_max: float = 1.0,
         qvel_limit: float = 1.0e3,
         use_graph: bool = True,
+        check_every: int = 50,
         init_key: str = "stand",
     ):
         self.robot = robot
@@ -163,6 +165,8 @@ class Simulator:
         self.physics_dt = float(robot.model.opt.timestep)
         self.dt = self.physics_dt * self.decimation
         self.qvel_limit = float(qvel_limit)
+        self.check_every = int(check_every)  # policy steps between automatic overflow checks
+        self._host_steps = 0
         self.nconmax = int(nconmax if nconmax is not None else _default_nconmax(robot))
         self.njmax = int(njmax if njmax is not None else _default_njmax(robot.model, self.nconmax))
 
@@ -173,9 +177,11 @@ class Simulator:
         self.backbone = ActuatorIndex.from_robot(robot)
         mjm.actuator_ctrllimited[self.backbone.ctrl_adr] = 0
         self.mj_model = mjm
+        # Initial data without contacts or constraints (kinematics only): buffer sizes are checked
+        # where they matter, in the step (see check), not against one keyframe's contacts.
         self._mjd0 = mujoco.MjData(mjm)
         mujoco.mj_resetDataKeyframe(mjm, self._mjd0, mjm.key(init_key).id)
-        mujoco.mj_forward(mjm, self._mjd0)
+        mujoco.mj_kinematics(mjm, self._mjd0)
         self.init_qpos = self._mjd0.qpos.copy()
 
         self.randomized_fields = tuple(randomized_fields)
@@ -380,10 +386,10 @@ class Simulator:
 
     def capture(self) -> None:
         """Record the policy step as a graph (again, e.g. after arrays had to be replaced)."""
-        snapshot = self._snapshot()
+        snapshot = self.save_state()
         with self._scoped():
             self._launch_policy_step()  # loads every module before capture; state restored below
-        self._restore(snapshot)
+        self.load_state(snapshot)
         gc_enabled = gc.isenabled()
         gc.disable()  # a collection during capture has corrupted graphs (mjlab, mujoco_warp issues)
         try:
@@ -408,6 +414,9 @@ class Simulator:
                 wp.capture_launch(self.graph, stream=self._wp_stream)
             else:
                 self._launch_policy_step()
+        self._host_steps += 1
+        if self.check_every and self._host_steps % self.check_every == 0:
+            self.check()  # one host sync every check_every steps: overflows never pass silently
 
     def forward(self) -> None:
         """Full mjw.forward, all worlds: contacts, constraint forces, sensors of this state."""
@@ -597,7 +606,7 @@ class Simulator:
         return [(int(w), int(steps[w])) for w in np.flatnonzero(mask)]
 
     # -----------------------------------------------------------------------------------------
-    # State snapshots (graph warm-up, check_graph, tests).
+    # State snapshots (graph warm-up, check_graph, evaluation).
 
     def _state_views(self) -> list[torch.Tensor]:
         v, p, a = self.views, self.pipeline, self.accum
@@ -612,11 +621,16 @@ class Simulator:
             a.termination_contact, v.diverged, v.diverged_step, v.step_count,
         ]  # fmt: skip
 
-    def _snapshot(self) -> list[torch.Tensor]:
+    def save_state(self) -> list[torch.Tensor]:
+        """Copy of everything a step reads and writes (physics, pipeline, accumulators, flags).
+
+        Model fields are not included. ``load_state`` puts it back; stepping on from there
+        reproduces the same trajectory.
+        """
         self._sync()
         return [x.clone() for x in self._state_views()]
 
-    def _restore(self, snapshot: list[torch.Tensor]) -> None:
+    def load_state(self, snapshot: list[torch.Tensor]) -> None:
         with torch.no_grad():
             for dst, src in zip(self._state_views(), snapshot, strict=True):
                 dst.copy_(src)

@@ -66,17 +66,20 @@ def default_device() -> str:
 
 
 def _default_nconmax(robot) -> int:
-    """Contacts one world can make: each foot sphere with the floor and the other foot's spheres,
-    plus up to 4 (a box on a plane) per termination shell on the floor; doubled for margin."""
-    nfoot = len(robot.foot_geom_ids("left")) + len(robot.foot_geom_ids("right"))
-    ncross = len(robot.foot_geom_ids("left")) * len(robot.foot_geom_ids("right"))
-    return 2 * (nfoot + ncross + 4 * len(robot.termination_geom_ids))
+    """Contacts one world can make at most: each foot sphere with the floor and with the other
+    foot's spheres, plus 2 per termination shell on the floor (a capsule lying flat). Contacts of
+    all worlds share one buffer of nconmax x num_worlds, so this is also a generous average."""
+    left, right = len(robot.foot_geom_ids("left")), len(robot.foot_geom_ids("right"))
+    return left + right + left * right + 2 * len(robot.termination_geom_ids)
 
 
 def _default_njmax(model: mujoco.MjModel, nconmax: int) -> int:
-    """Constraint rows: 2 (condim - 1) = 4 per pyramidal contact, a friction-loss row per dof, and a
-    limit row per joint."""
-    return 4 * nconmax + model.nv + model.njnt
+    """Constraint rows: per contact 2 (condim - 1) for pyramidal cones (condim for elliptic), a
+    friction-loss row per dof, and a limit row per joint."""
+    condim = int(model.geom_condim.max())
+    pyramidal = model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    per_contact = 2 * (condim - 1) if pyramidal and condim > 1 else condim
+    return per_contact * nconmax + model.nv + model.njnt
 
 
 @dataclass
@@ -137,7 +140,25 @@ class StepAccumulators:
 
 
 class Simulator:
-    """``num_worlds`` Olaf worlds in MuJoCo-Warp with the actuator pipeline in the substep loop."""
+    """``num_worlds`` Olaf worlds in MuJoCo-Warp with the actuator pipeline in the substep loop.
+
+    Args:
+        robot: ``olaf.robot.Robot`` (its compiled model is copied, not modified).
+        num_worlds: parallel worlds, one compiled model.
+        device: warp device, 'cuda:0' or 'cpu'; default cuda when present.
+        nconmax, njmax: contact and constraint-row buffers per world (defaults from the robot);
+            an overflow raises SimulationOverflowError from ``check`` naming the one to raise.
+        decimation: physics substeps per ``step`` (12: 600 Hz physics, 50 Hz policy).
+        lowpass_cutoff_hz: the pipeline's target filter (None: no filter).
+        randomized_fields: MuJoCo model fields given one value per world (see sim.fields).
+        impact_dv_max: saturation of the per-substep foot velocity change (m/s).
+        qvel_limit: |qvel| above this flags a world as diverged.
+        use_graph: record the step as a graph (CUDA graph; Warp's API capture on CPU, which
+            replays bitwise like plain launches and is ~25x faster there).
+        check_every: policy steps between automatic overflow checks (one host sync); 0: never.
+        inertia_constants: recompute constraint inverse weights after inertia changes.
+        init_key: keyframe the worlds start in.
+    """
 
     def __init__(
         self,
@@ -153,6 +174,7 @@ class Simulator:
         qvel_limit: float = 1.0e3,
         use_graph: bool = True,
         check_every: int = 50,
+        inertia_constants: bool = True,
         init_key: str = "stand",
     ):
         self.robot = robot
@@ -166,6 +188,7 @@ class Simulator:
         self.dt = self.physics_dt * self.decimation
         self.qvel_limit = float(qvel_limit)
         self.check_every = int(check_every)  # policy steps between automatic overflow checks
+        self.inertia_constants = bool(inertia_constants)
         self._host_steps = 0
         self.nconmax = int(nconmax if nconmax is not None else _default_nconmax(robot))
         self.njmax = int(njmax if njmax is not None else _default_njmax(robot.model, self.nconmax))
@@ -386,20 +409,34 @@ class Simulator:
 
     def capture(self) -> None:
         """Record the policy step as a graph (again, e.g. after arrays had to be replaced)."""
+        self.graph = self.capture_graph(self._launch_policy_step)
+
+    def capture_graph(self, launches) -> wp.Graph:
+        """Record ``launches()`` (warp work on this simulator's arrays) as a replayable graph.
+
+        Runs it once first so every module is loaded (capture must not compile), restoring the
+        state afterwards. Python's gc is off during capture: a collection during capture has
+        corrupted graphs (mjlab, mujoco_warp issues).
+        """
         snapshot = self.save_state()
         with self._scoped():
-            self._launch_policy_step()  # loads every module before capture; state restored below
+            launches()
         self.load_state(snapshot)
         gc_enabled = gc.isenabled()
-        gc.disable()  # a collection during capture has corrupted graphs (mjlab, mujoco_warp issues)
+        gc.disable()
         try:
             with self._scoped():
                 with wp.ScopedCapture(device=self.device, stream=self._wp_stream) as capture:
-                    self._launch_policy_step()
-            self.graph = capture.graph
+                    launches()
         finally:
             if gc_enabled:
                 gc.enable()
+        return capture.graph
+
+    def launch_graph(self, graph: wp.Graph) -> None:
+        """Replay a graph from ``capture_graph``, ordered after the caller's torch work."""
+        with self._scoped():
+            wp.capture_launch(graph, stream=self._wp_stream)
 
     def set_targets(self, q_target: torch.Tensor) -> None:
         """New backbone joint position targets (nworld, 15), rad, for the next step."""
@@ -409,10 +446,10 @@ class Simulator:
         """Advance one policy step (decimation physics substeps)."""
         if q_target is not None:
             self.set_targets(q_target)
-        with self._scoped():
-            if self.graph is not None:
-                wp.capture_launch(self.graph, stream=self._wp_stream)
-            else:
+        if self.graph is not None:
+            self.launch_graph(self.graph)
+        else:
+            with self._scoped():
                 self._launch_policy_step()
         self._host_steps += 1
         if self.check_every and self._host_steps % self.check_every == 0:
@@ -547,8 +584,15 @@ class Simulator:
         self.set_field(name, worlds, self._field_defaults[name], update_constants=update_constants)
 
     def update_constants(self, fields=None) -> None:
-        """Recompute derived model constants after inertial fields changed (mjw.set_const)."""
+        """Recompute derived model constants after inertial fields changed (mjw.set_const).
+
+        Subtree masses (FIXED group, one launch) always; the inverse weights at qpos0 that scale
+        constraint softness (INERT0, a few hundred launches for all worlds) only if the
+        simulator was built with ``inertia_constants=True``.
+        """
         groups = set_const_groups(self.randomized_fields if fields is None else fields)
+        if not self.inertia_constants:
+            groups &= ~mjw.SetConstGroup.INERT0
         if groups == mjw.SetConstGroup.NONE:
             return
         with self._scoped():

@@ -1,0 +1,1 @@
+"""Benchmarks (not tests): ``python -m olaf.bench.physics``."""

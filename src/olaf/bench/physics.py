@@ -1,0 +1,152 @@
+"""Physics throughput: bare mjw.step versus the full simulator step with the actuator pipeline.
+
+    python -m olaf.bench.physics                       # CPU: 1, 16, 64 worlds, a few steps
+    python -m olaf.bench.physics --device cuda:0       # GPU: 1024, 4096, 8192 worlds
+    python -m olaf.bench.physics --worlds 4096 --steps 500 --json runs/bench_physics.json
+
+"bare" replays a graph of ``decimation`` plain ``mjw.step`` calls (plain launches with
+--no-graph); "full" is ``Simulator.step``: the same substeps plus the actuator pipeline, contact
+and impact accumulators, the kinematics refresh and the health check, captured as one graph. Both
+start from the standing keyframe settled for 0.1 s under PD; "full" keeps holding the pose, "bare"
+keeps the last (holding) torques, so both see the same contacts. Rates are summed over worlds:
+physics steps/s counts substeps (600 Hz), policy steps/s ``Simulator.step`` calls (50 Hz).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import mujoco_warp as mjw
+import torch
+import warp as wp
+
+CPU_WORLDS = (1, 16, 64)
+CUDA_WORLDS = (1024, 4096, 8192)
+
+
+def _timed(sim, fn, steps: int) -> float:
+    sim._sync()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        fn()
+    sim._sync()
+    return time.perf_counter() - t0
+
+
+def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, use_graph: bool):
+    from olaf.sim import Simulator, check_graph
+
+    t0 = time.perf_counter()
+    sim = Simulator(robot, num_worlds, device=device, use_graph=use_graph, check_every=0)
+    setup_s = time.perf_counter() - t0
+    targets = torch.as_tensor(robot.default_joint_pos("backbone"), dtype=torch.float32)
+    sim.set_targets(targets.to(sim.torch_device).expand(num_worlds, -1))
+    for _ in range(5):  # settle under PD, so ctrl holds the robot up for the bare steps too
+        sim.step()
+    start = sim.save_state()
+
+    def bare_launches():
+        for _ in range(sim.decimation):
+            mjw.step(sim.model, sim.data)
+
+    if use_graph:
+        bare_graph = sim.capture_graph(bare_launches)
+
+        def bare():
+            sim.launch_graph(bare_graph)
+    else:
+
+        def bare():
+            with sim._scoped():
+                bare_launches()
+
+    for _ in range(warmup):
+        bare()
+    bare_s = _timed(sim, bare, steps)
+
+    sim.load_state(start)
+    for _ in range(warmup):
+        sim.step()
+    full_s = _timed(sim, sim.step, steps)
+    sim.check()  # raises if the run overflowed a buffer: the numbers would be meaningless
+    graph_report = check_graph(sim, steps=2) if use_graph else None
+
+    physics_steps = num_worlds * steps * sim.decimation
+    return {
+        "num_worlds": num_worlds,
+        "steps": steps,
+        "graph": use_graph,
+        "setup_s": setup_s,
+        "bare_physics_steps_per_s": physics_steps / bare_s,
+        "full_physics_steps_per_s": physics_steps / full_s,
+        "full_policy_steps_per_s": num_worlds * steps / full_s,
+        "full_ms_per_policy_step": 1e3 * full_s / steps,
+        "pipeline_overhead": full_s / bare_s - 1.0,
+        "nconmax": sim.nconmax,
+        "njmax": sim.njmax,
+        "check_graph": graph_report,
+    }
+
+
+def print_table(rows: list[dict], device: str) -> None:
+    print(f"\nOlaf physics throughput on {device} (summed over worlds)")
+    head = (
+        f"{'worlds':>7} {'bare phys/s':>13} {'full phys/s':>13} {'policy/s':>11} "
+        f"{'ms/step':>9} {'overhead':>9}"
+    )
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(
+            f"{r['num_worlds']:>7d} {r['bare_physics_steps_per_s']:>13,.0f} "
+            f"{r['full_physics_steps_per_s']:>13,.0f} {r['full_policy_steps_per_s']:>11,.0f} "
+            f"{r['full_ms_per_policy_step']:>9.2f} {100 * r['pipeline_overhead']:>8.1f}%"
+        )
+
+
+def main(argv=None) -> list[dict]:
+    from olaf.robot import load_robot
+    from olaf.sim import default_device
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument(
+        "--device", default=None, help="warp device: cpu, cuda:0 (default: cuda if present)"
+    )
+    ap.add_argument("--worlds", type=int, nargs="+", default=None, help="world counts to run")
+    ap.add_argument("--steps", type=int, default=None, help="timed policy steps (CPU 10, CUDA 200)")
+    ap.add_argument("--warmup", type=int, default=2, help="untimed policy steps before timing")
+    ap.add_argument("--no-graph", action="store_true", help="plain launches instead of graphs")
+    ap.add_argument("--json", type=Path, default=None, help="write the results here")
+    args = ap.parse_args(argv)
+
+    device = args.device or default_device()
+    cuda = wp.get_device(device).is_cuda
+    worlds = args.worlds or (CUDA_WORLDS if cuda else CPU_WORLDS)
+    steps = args.steps or (200 if cuda else 10)
+    robot = load_robot()
+    rows = [bench_worlds(robot, n, device, steps, args.warmup, not args.no_graph) for n in worlds]
+    print_table(rows, f"{device} ({wp.get_device(device).name})")
+
+    if args.json is not None:
+        meta = {
+            "device": device,
+            "device_name": wp.get_device(device).name,
+            "warp": wp.__version__,
+            "mujoco_warp": mjw.__version__,
+            "torch": torch.__version__,
+            "host": platform.node(),
+            "decimation": 12,
+            "physics_dt": float(robot.model.opt.timestep),
+        }
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"meta": meta, "results": rows}, indent=2))
+        print(f"wrote {args.json}")
+    return rows
+
+
+if __name__ == "__main__":
+    main()

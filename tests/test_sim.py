@@ -254,6 +254,16 @@ def test_external_push_moves_only_the_pushed_world(fresh_sim2, robot):
     assert vx[1] > 0.2 and abs(vx[0]) < 0.02
 
 
+def test_show_functions_follow_their_servo_targets(fresh_sim2, robot):
+    sim = fresh_sim2
+    jaw = robot.groups["show"].index("jaw")
+    sim.views.show_targets[1, jaw] = 0.3
+    for _ in range(25):
+        sim.step(stand_targets(robot, 2))
+    q_jaw = sim.views.qpos[:, robot.qpos_ids(["jaw"])[0]]
+    assert abs(q_jaw[0]) < 0.02 and q_jaw[1] == pytest.approx(0.3, abs=0.05)
+
+
 @pytest.mark.parametrize("bad", [float("nan"), 1.0e5])
 def test_diverged_world_is_flagged_with_its_step_and_others_run_on(fresh_sim2, robot, bad):
     sim = fresh_sim2

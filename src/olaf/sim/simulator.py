@@ -418,6 +418,13 @@ class Simulator:
         state afterwards. Python's gc is off during capture: a collection during capture has
         corrupted graphs (mjlab, mujoco_warp issues).
         """
+        if self.device.is_cuda and not wp.is_mempool_enabled(self.device):
+            # mjw.step allocates its solver scratch per call: inside a capture that needs the
+            # stream-ordered allocator.
+            raise RuntimeError(
+                f"CUDA graph capture needs Warp's memory pool on {self.device}: "
+                "wp.set_mempool_enabled(device, True), or Simulator(..., use_graph=False)"
+            )
         snapshot = self.save_state()
         with self._scoped():
             launches()
@@ -443,7 +450,9 @@ class Simulator:
         self.views.q_target.copy_(q_target)
 
     def step(self, q_target: torch.Tensor | None = None) -> None:
-        """Advance one policy step (decimation physics substeps)."""
+        """Advance one policy step (decimation physics substeps), optionally with new targets.
+
+        No host sync, except the overflow check every ``check_every`` steps."""
         if q_target is not None:
             self.set_targets(q_target)
         if self.graph is not None:

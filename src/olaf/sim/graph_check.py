@@ -67,23 +67,3 @@ def check_graph(
     if bad or not report["finite"]:
         raise AssertionError(f"captured step differs from plain launches: {bad} (report {report})")
     return report
-
-
-def main() -> None:
-    """python -m olaf.sim.graph_check [--device cuda:0] [--worlds 1024]"""
-    import argparse
-    import json
-
-    from olaf.robot import load_robot
-
-    ap = argparse.ArgumentParser(description=main.__doc__)
-    ap.add_argument("--device", default=None)
-    ap.add_argument("--worlds", type=int, default=16)
-    ap.add_argument("--steps", type=int, default=3)
-    args = ap.parse_args()
-    sim = Simulator(load_robot(), args.worlds, device=args.device)
-    print(json.dumps(check_graph(sim, steps=args.steps), indent=2))
-
-
-if __name__ == "__main__":
-    main()

@@ -1,6 +1,8 @@
 """The batched MuJoCo-Warp simulator on Warp's CPU device: sim-to-sim against C MuJoCo, resets,
 per-world fields, contact and impact accumulators, overflow and divergence detection."""
 
+import copy
+
 import mujoco
 import numpy as np
 import pytest
@@ -153,9 +155,17 @@ def test_per_world_fields_differ_reset_to_default_and_do_not_compound(fresh_sim2
     world = sim.views.contact_worldid[:n]
     assert torch.allclose(friction[world == 0], torch.tensor(0.3))
     assert torch.allclose(friction[world == 1], torch.tensor(1.2))
-    subtree = wp.to_torch(sim.model.body_subtreemass)[:, torso]  # derived constant recomputed
+    # Derived constants recomputed per world, as C MuJoCo's mj_setConst does for that mass.
+    subtree = wp.to_torch(sim.model.body_subtreemass)[:, torso]
     assert subtree[1] - subtree[0] == pytest.approx(3.0, abs=1e-4)
     assert subtree[0] == pytest.approx(m.body_subtreemass[torso], abs=1e-4)
+    heavy = copy.copy(m)
+    heavy.body_mass[torso] += 3.0
+    mujoco.mj_setConst(heavy, mujoco.MjData(heavy))
+    invweight = wp.to_torch(sim.model.dof_invweight0).double().numpy()
+    np.testing.assert_allclose(invweight[1], heavy.dof_invweight0, rtol=1e-5, atol=1e-3)
+    np.testing.assert_allclose(invweight[0], m.dof_invweight0, rtol=1e-5, atol=1e-3)
+    assert np.abs(heavy.dof_invweight0 - m.dof_invweight0).max() > 0.1  # it did change
     assert sim.accum.torque[1].abs().max() <= 1.0 + 1e-6 < sim.accum.torque[0].abs().max()
 
     # Absolute values: setting the same value twice is not a second scaling.

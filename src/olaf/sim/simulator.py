@@ -240,8 +240,9 @@ class Simulator:
         self._wp_stream = wp.stream_from_torch(self._torch_stream) if self.device.is_cuda else None
 
         all_worlds = torch.arange(self.num_worlds, device=self.torch_device)
-        self.reset(all_worlds)
         self.graph = None
+        self._const_graphs: dict[int, wp.Graph] = {}
+        self.reset(all_worlds)
         if use_graph:
             self.capture()
 
@@ -604,9 +605,20 @@ class Simulator:
             groups &= ~mjw.SetConstGroup.INERT0
         if groups == mjw.SetConstGroup.NONE:
             return
-        with self._scoped():
+
+        def launches():
             mjw.set_const(self.model, self.data, groups=groups, restore=True)
             self._refresh_kinematics()
+
+        if self.graph is None:
+            with self._scoped():
+                launches()
+            return
+        # Graphs in use: record set_const once per group set and replay it (one launch instead
+        # of hundreds; it reads the model fields in place, so new values need no recapture).
+        if groups not in self._const_graphs:
+            self._const_graphs[groups] = self.capture_graph(launches)
+        self.launch_graph(self._const_graphs[groups])
 
     # -----------------------------------------------------------------------------------------
     # Forces, parameters, health.

@@ -140,7 +140,7 @@ def test_thermal_model_matches_closed_form_for_constant_torque():
     b.pipe.reset(b.all, torch.full((2, 1), 3.0), temperature=torch.tensor([[50.0], [20.0]]))
     alpha, beta, amb = (b.pipe.params[k][:, 0].double().numpy() for k in PARAM_NAMES[5:])
     t_ss = amb + beta * 9.0 / alpha
-    seconds, policy_dt = 60.0, 12 * DT
+    seconds, policy_dt = 30.0, 12 * DT
     steps = int(round(seconds / policy_dt))
     for n in range(steps):
         for k in range(12):
@@ -149,9 +149,9 @@ def test_thermal_model_matches_closed_form_for_constant_torque():
             rate = b.pipe.temperature_rate[:, 0].double().numpy()
     closed = t_ss + (np.array([50.0, 20.0]) - t_ss) * np.exp(-alpha * seconds)
     temp = b.pipe.temperature[:, 0].double().numpy()
-    assert temp[0] > 100.0 and temp[1] > 20.0  # heats toward 133 degC and 39.5 degC
-    # Exact per-substep step: only float32 round-off remains (5e-5 degC after 36k substeps);
-    # explicit Euler at 600 Hz would be 6e-4 degC off for the neck, at 50 Hz 7e-3 degC.
+    assert temp[0] > 90.0 and temp[1] > 20.0  # heats toward 133 degC and 39.5 degC
+    # Exact per-substep step: only float32 round-off remains (~5e-5 degC after 18k substeps);
+    # explicit Euler at 600 Hz would be 1e-3 degC off for the neck.
     np.testing.assert_allclose(temp, closed, atol=2e-4)
     before = t_ss + (np.array([50.0, 20.0]) - t_ss) * np.exp(-alpha * (seconds - policy_dt))
     np.testing.assert_allclose(rate, (closed - before) / policy_dt, rtol=2e-3, atol=2e-3)

@@ -1,0 +1,264 @@
+"""Online: the generator x_t = f(p_PF, g_t[, phi_t]) (paper eq. motion_generation), batched torch.
+
+Multilinear interpolation over the cached grid of control inputs (and, walking, linear over the
+gait phase, which wraps), then path-frame alignment. Works on any device; no loop over worlds
+(the only Python loop is over the 2^k corners of a grid cell).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, fields
+
+import torch
+
+from olaf.reference import path_frame as pf
+from olaf.reference.library import STAND_FIELDS, WALK_FIELDS, ReferenceLibrary, load_library
+from olaf.reference.params import ReferenceParams
+from olaf.reference.rotations import quat_normalize
+
+NECK = slice(0, 3)  # g_t starts with the neck targets (pitch, yaw, roll) for both policies
+
+
+@dataclass
+class Reference:
+    """The kinematic target x_t for N worlds. Path-frame quantities (superscript P in the paper)
+    plus their world-frame versions (suffix _w). Velocities are world-frame velocities; the
+    unsuffixed ones are expressed in the path frame's axes. Joints: the 15 backbone joints in
+    actuator order (left leg, right leg, neck)."""
+
+    torso_pos: torch.Tensor  # (N, 3)
+    torso_quat: torch.Tensor  # (N, 4) w, x, y, z, relative to the path frame
+    torso_lin_vel: torch.Tensor  # (N, 3)
+    torso_ang_vel: torch.Tensor  # (N, 3)
+    joint_pos: torch.Tensor  # (N, 15)
+    joint_vel: torch.Tensor  # (N, 15)
+    contact: torch.Tensor  # (N, 2) c_L, c_R in {0, 1}
+    foot_pos: torch.Tensor  # (N, 2, 3) foot sole sites (left, right)
+    torso_pos_w: torch.Tensor
+    torso_quat_w: torch.Tensor
+    torso_lin_vel_w: torch.Tensor
+    torso_ang_vel_w: torch.Tensor
+    foot_pos_w: torch.Tensor
+
+    def as_dict(self) -> dict[str, torch.Tensor]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+class GridInterpolator:
+    """Multilinear interpolation of a table (n_1, ..., n_k[, n_phase], D) on a rectilinear grid;
+    an optional last axis is a periodic phase in [0, 1) sampled at i / n_phase. Inputs outside
+    the grid are clamped to it. Quaternion columns are blended with sign alignment to the first
+    corner and renormalised (normalised lerp)."""
+
+    def __init__(self, axes, table: torch.Tensor, periodic: bool, quat_cols: slice | None = None):
+        self.axes = [torch.as_tensor(a, dtype=table.dtype, device=table.device) for a in axes]
+        self.periodic = periodic
+        self.shape = tuple(table.shape[:-1])
+        self.dim = table.shape[-1]
+        self.table = table.reshape(-1, self.dim).contiguous()
+        strides, s = [], 1
+        for n in reversed(self.shape):
+            strides.append(s)
+            s *= n
+        self.strides = list(reversed(strides))
+        self.quat_cols = quat_cols
+
+    def _cell(self, x: torch.Tensor, axis: int):
+        g = self.axes[axis]
+        x = x.clamp(g[0], g[-1])
+        i = (torch.searchsorted(g, x.contiguous(), right=True) - 1).clamp(0, len(g) - 2)
+        w = (x - g[i]) / (g[i + 1] - g[i])
+        return i, i + 1, w
+
+    def __call__(self, coords: torch.Tensor, phase: torch.Tensor | None = None) -> torch.Tensor:
+        cells = [self._cell(coords[:, a], a) for a in range(len(self.axes))]
+        if self.periodic:
+            n = self.shape[-1]
+            s = torch.remainder(phase, 1.0) * n
+            i0 = torch.floor(s).long()
+            w = s - i0
+            i0 = torch.remainder(i0, n)
+            cells.append((i0, torch.remainder(i0 + 1, n), w))
+        # all 2^k corners at once: index and weight (C, N), one gather (C, N, D), one reduction
+        index = torch.zeros((), dtype=torch.long, device=self.table.device)
+        weight = torch.ones((), dtype=self.table.dtype, device=self.table.device)
+        for a, (lo, hi, w) in enumerate(cells):
+            index = index[..., None, :] if a else index
+            weight = weight[..., None, :] if a else weight
+            index = (index + torch.stack((lo, hi)) * self.strides[a]).reshape(-1, lo.shape[0])
+            weight = (weight * torch.stack((1 - w, w))).reshape(-1, lo.shape[0])
+        v = self.table[index]
+        out = torch.einsum("cn,cnd->nd", weight, v)
+        if self.quat_cols is not None:  # blend the quaternions in one hemisphere
+            q = v[..., self.quat_cols]
+            sign = torch.where((q * q[:1]).sum(-1) < 0, -1.0, 1.0)
+            out[:, self.quat_cols] = torch.einsum("cn,cnd->nd", weight * sign, q)
+        return out
+
+
+def _columns(spec: dict[str, int]) -> dict[str, slice]:
+    cols, start = {}, 0
+    for k, d in spec.items():
+        cols[k] = slice(start, start + d)
+        start += d
+    return cols
+
+
+class _Generator:
+    kind: str
+    command_names: tuple[str, ...]
+
+    def __init__(self, lib: ReferenceLibrary, robot, device="cpu", dtype=torch.float32):
+        self.library = lib
+        self.device = torch.device(device)
+        self.dtype = dtype
+        rng = robot.joint_range("neck")
+        self.neck_low = torch.tensor(rng[:, 0], dtype=dtype, device=self.device)
+        self.neck_high = torch.tensor(rng[:, 1], dtype=dtype, device=self.device)
+
+    def _table(self, data: dict, spec: dict[str, int]) -> torch.Tensor:
+        return torch.cat([torch.as_tensor(data[k], dtype=self.dtype) for k in spec], -1).to(
+            self.device
+        )
+
+    @property
+    def command_ranges(self) -> dict[str, tuple[float, float]]:
+        """Documented range of each entry of g_t (the grid's extent; neck: its joint limits)."""
+        out = {}
+        for i, n in enumerate(("neck_pitch", "neck_yaw", "neck_roll")):
+            out[n] = (float(self.neck_low[i]), float(self.neck_high[i]))
+        for n, g in zip(self.command_names[3:], self.axes, strict=True):
+            out[n] = (float(g[0]), float(g[-1]))
+        return out
+
+    def _assemble(self, frame, v: torch.Tensor, cols, g: torch.Tensor, moving: bool) -> Reference:
+        n = v.shape[0]
+        frame = frame.to(self.dtype)
+        neck = g[:, NECK].to(self.dtype).clamp(self.neck_low, self.neck_high)
+        quat = quat_normalize(v[:, cols["torso_quat"]])
+        torso_pos = v[:, cols["torso_pos"]]
+        foot = v[:, cols["foot_pos"]].reshape(n, 2, 3)
+        zeros3 = torch.zeros(n, 3, dtype=self.dtype, device=self.device)
+        lin = v[:, cols["torso_lin_vel"]] if moving else zeros3
+        ang = v[:, cols["torso_ang_vel"]] if moving else zeros3
+        leg_vel = (
+            v[:, cols["leg_vel"]]
+            if moving
+            else torch.zeros(n, 12, dtype=self.dtype, device=self.device)
+        )
+        return Reference(
+            torso_pos=torso_pos,
+            torso_quat=quat,
+            torso_lin_vel=lin,
+            torso_ang_vel=ang,
+            joint_pos=torch.cat((v[:, cols["leg_pos"]], neck), 1),
+            joint_vel=torch.cat((leg_vel, torch.zeros_like(neck)), 1),
+            contact=(v[:, cols["contact"]] > 0.5).to(self.dtype),
+            foot_pos=foot,
+            torso_pos_w=pf.pos_to_world(frame, torso_pos),
+            torso_quat_w=pf.quat_to_world(frame, quat),
+            torso_lin_vel_w=pf.vec_to_world(frame, lin),
+            torso_ang_vel_w=pf.vec_to_world(frame, ang),
+            foot_pos_w=pf.pos_to_world(frame, foot),
+        )
+
+
+class WalkGenerator(_Generator):
+    """f(p_PF, g, phi) for walking; g = (neck pitch, yaw, roll, vx, vy, yaw rate)."""
+
+    kind = "walk"
+    command_names = ("neck_pitch", "neck_yaw", "neck_roll", "vx", "vy", "yaw_rate")
+
+    def __init__(self, lib: ReferenceLibrary, robot, device="cpu", dtype=torch.float32):
+        super().__init__(lib, robot, device, dtype)
+        self.cols = _columns(WALK_FIELDS)
+        self.axes = lib.walk_axes
+        table = self._table(lib.walk, WALK_FIELDS)
+        self.interp = GridInterpolator(
+            self.axes, table, periodic=True, quat_cols=self.cols["torso_quat"]
+        )
+        self.period = lib.period  # s per gait cycle: phi advances by dt / period
+
+    def __call__(self, path_frame: torch.Tensor, g: torch.Tensor, phase: torch.Tensor) -> Reference:
+        v = self.interp(g[:, 3:6].to(self.dtype), phase.to(self.dtype))
+        return self._assemble(path_frame, v, self.cols, g, moving=True)
+
+
+class StandGenerator(_Generator):
+    """f(p_PF, g) for standing; g = (neck pitch, yaw, roll, torso roll, pitch, yaw, height)."""
+
+    kind = "stand"
+    command_names = ("neck_pitch", "neck_yaw", "neck_roll")
+    command_names += ("torso_roll", "torso_pitch", "torso_yaw", "torso_height")
+
+    def __init__(self, lib: ReferenceLibrary, robot, device="cpu", dtype=torch.float32):
+        super().__init__(lib, robot, device, dtype)
+        self.cols = _columns(STAND_FIELDS)
+        self.axes = lib.stand_axes
+        table = self._table(lib.stand, STAND_FIELDS)
+        self.interp = GridInterpolator(
+            self.axes, table, periodic=False, quat_cols=self.cols["torso_quat"]
+        )
+        self.period = lib.period  # unused by standing; kept so both generators look alike
+
+    def __call__(
+        self, path_frame: torch.Tensor, g: torch.Tensor, phase: torch.Tensor | None = None
+    ) -> Reference:
+        v = self.interp(g[:, 3:7].to(self.dtype))
+        return self._assemble(path_frame, v, self.cols, g, moving=False)
+
+
+def build_generator(
+    robot,
+    kind: str,
+    params: ReferenceParams | None = None,
+    device="cpu",
+    cache_dir=None,
+    progress: bool = True,
+    library: ReferenceLibrary | None = None,
+):
+    """The generator for a task kind ('walk' or 'stand'); builds or loads the cached library."""
+    lib = library or load_library(robot, params, cache_dir=cache_dir, progress=progress)
+    if kind == "walk":
+        return WalkGenerator(lib, robot, device)
+    if kind == "stand":
+        return StandGenerator(lib, robot, device)
+    raise ValueError(f"unknown reference kind {kind!r} (expected 'walk' or 'stand')")
+
+
+def bench_generator(
+    n: int = 8192, kind: str = "walk", device=None, repeats: int = 50, generator=None
+) -> dict:
+    """Time one evaluation of f for n worlds (random inputs over the full ranges).
+
+    Returns {"seconds": mean seconds per call, "n": n, "device": ...}; CUDA is synchronised."""
+    from olaf.robot import load_robot
+
+    device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    gen = generator or build_generator(load_robot(), kind, device=device)
+    rng = gen.command_ranges
+    lo = torch.tensor([rng[k][0] for k in gen.command_names], device=device)
+    hi = torch.tensor([rng[k][1] for k in gen.command_names], device=device)
+    gen_ = torch.Generator(device=device).manual_seed(0)
+    g = lo + (hi - lo) * torch.rand(n, len(lo), device=device, generator=gen_)
+    frame = torch.rand(n, 3, device=device, generator=gen_)
+    phase = torch.rand(n, device=device, generator=gen_)
+
+    def sync():
+        if device.type == "cuda":
+            torch.cuda.synchronize(device)
+
+    for _ in range(3):
+        gen(frame, g, phase)
+    sync()
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        gen(frame, g, phase)
+    sync()
+    return {
+        "seconds": (time.perf_counter() - t0) / repeats,
+        "n": n,
+        "kind": kind,
+        "device": str(device),
+    }

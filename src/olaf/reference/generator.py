@@ -35,11 +35,13 @@ class Reference:
     joint_vel: torch.Tensor  # (N, 15)
     contact: torch.Tensor  # (N, 2) c_L, c_R in {0, 1}
     foot_pos: torch.Tensor  # (N, 2, 3) foot sole sites (left, right)
+    com: torch.Tensor  # (N, 3) whole-body centre of mass (neck at its default)
     torso_pos_w: torch.Tensor
     torso_quat_w: torch.Tensor
     torso_lin_vel_w: torch.Tensor
     torso_ang_vel_w: torch.Tensor
     foot_pos_w: torch.Tensor
+    com_w: torch.Tensor
 
     def as_dict(self) -> dict[str, torch.Tensor]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -156,11 +158,13 @@ class _Generator:
             joint_vel=torch.cat((leg_vel, torch.zeros_like(neck)), 1),
             contact=(v[:, cols["contact"]] > 0.5).to(self.dtype),
             foot_pos=foot,
+            com=v[:, cols["com"]],
             torso_pos_w=pf.pos_to_world(frame, torso_pos),
             torso_quat_w=pf.quat_to_world(frame, quat),
             torso_lin_vel_w=pf.vec_to_world(frame, lin),
             torso_ang_vel_w=pf.vec_to_world(frame, ang),
             foot_pos_w=pf.pos_to_world(frame, foot),
+            com_w=pf.pos_to_world(frame, v[:, cols["com"]]),
         )
 
 

@@ -42,9 +42,16 @@ from olaf.reference.support import contact_points, support_margin
 
 WALK_FIELDS = {
     "torso_pos": 3, "torso_quat": 4, "torso_lin_vel": 3, "torso_ang_vel": 3,
-    "leg_pos": 12, "leg_vel": 12, "contact": 2, "foot_pos": 6,
+    "leg_pos": 12, "leg_vel": 12, "contact": 2, "foot_pos": 6, "com": 3,
 }  # fmt: skip
-STAND_FIELDS = {"torso_pos": 3, "torso_quat": 4, "leg_pos": 12, "contact": 2, "foot_pos": 6}
+STAND_FIELDS = {
+    "torso_pos": 3,
+    "torso_quat": 4,
+    "leg_pos": 12,
+    "contact": 2,
+    "foot_pos": 6,
+    "com": 3,
+}
 
 
 class GeneratorError(RuntimeError):
@@ -207,6 +214,7 @@ def solve_walk_command(
         "leg_vel": qvel[:, ik.leg_dof],
         "contact": tg["contact"].astype(float),
         "foot_pos": to_path_frame(pos, yaw, tg["foot_pos"]).reshape(n, 6),
+        "com": to_path_frame(pos, yaw, tg["com"]),  # the planned whole-body CoM
     }
     result = {"fields": out, "qpos": qpos, "qvel": qvel, "t": t, "cycle": cycle, "zmp": zmp}
     result["zmp_offset"] = offset
@@ -318,6 +326,7 @@ def solve_stand_slice(
             spheres = np.concatenate(
                 [d.geom_xpos[robot.foot_geom_ids(s)] for s in ("left", "right")]
             )
+            fields["com"][idx] = d.subtree_com[ik.torso]
             margins[idx] = support_margin(
                 d.subtree_com[ik.torso][:2], contact_points(spheres, geom.radius)
             )

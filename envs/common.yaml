@@ -1,0 +1,74 @@
+# What the standing and walking tasks share. Each task file includes this and its reward set.
+episode_length_s: 20.0
+
+sim:
+  num_envs: 8192        # the paper's count, on a GPU
+  num_envs_cpu: 8       # laptops and CI
+  device: auto
+  decimation: 12        # 600 Hz physics, 50 Hz policy
+  nconmax: null         # per-world contact / constraint buffers; null: sized from the model
+  njmax: null           # (an overflow raises and names the setting to raise)
+  seed: 0
+
+actions:
+  scale_legs: 0.5       # rad per unit action around the default pose
+  scale_neck: 0.5
+  clip: 10.0
+
+thermal:
+  clip: [70.0, 85.0]    # paper Table I: temperatures the policy and the rewards see
+  T_max: 80.0
+
+terrain:
+  kind: flat
+
+observations:
+  # The actor: s_t and g_t (paper "Policy"), with sensor noise.
+  policy:
+    noise: true
+    terms:
+      torso_position_path: {noise: 0.01}
+      torso_orientation_path: {noise: 0.01}
+      torso_linear_velocity_root: {noise: 0.05}
+      torso_angular_velocity_root: {noise: 0.1}
+      joint_position: {noise: 0.01}
+      joint_velocity: {noise: 0.5, scale: 0.1}
+      previous_actions: {}
+      neck_temperature: {noise: 0.07}   # ~0.5 degC in the [-1, 1] scaling
+      control_input: {}
+  # The critic: the same without noise, plus privileged state (paper "Training": noiseless
+  # measurements, friction, terrain heights; we add what else the randomization chose).
+  critic:
+    noise: false
+    terms:
+      torso_position_path: {}
+      torso_orientation_path: {}
+      torso_linear_velocity_root: {}
+      torso_angular_velocity_root: {}
+      joint_position: {}
+      joint_velocity: {scale: 0.1}
+      previous_actions: {}
+      neck_temperature: {}
+      control_input: {}
+      friction: {}
+      terrain_heights: {}
+      body_mass_offsets: {}
+      actuator_scales: {}
+      external_force: {}
+      foot_contact: {}
+      foot_height: {}
+      reference_error: {}
+
+terminations:
+  illegal_contact: {}            # head, torso, upper legs or arms on the ground
+  diverged: {}
+  time_out: {time_out: true}
+
+events:
+  randomize_friction: {mode: reset, params: {friction: [0.4, 1.2]}}
+  randomize_masses: {mode: reset}
+  randomize_actuators: {mode: reset}
+  randomize_thermal: {mode: reset}
+  initial_temperatures: {mode: reset}
+  push_torso: {mode: interval, interval_s: [12.0, 15.0]}
+  disturbance_forces: {mode: interval, interval_s: [1.0, 3.0]}

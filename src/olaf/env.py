@@ -1,0 +1,378 @@
+"""OlafEnv: the step loop that ties the simulator, the animation reference and the managers.
+
+One ``step(action)`` is one 50 Hz policy step, read top to bottom:
+
+1. a_t becomes backbone PD targets around the default pose; disturbance wrenches are applied.
+2. The simulator runs 12 physics substeps at 600 Hz (first-order hold, low-pass, PD, thermal
+   model and per-substep accumulators inside).
+3. The gait phase and the path frame advance (walking integrates the commanded path velocity,
+   standing converges to the feet; both stay near the torso); commands resample.
+4. The measured state is read and expressed relative to the path frame; the reference
+   x_t = f(p_PF, g_t, phi_t) is evaluated for the same instant.
+5. Terminations, rewards, resets of finished worlds (events, new commands, a random phase,
+   a start on the reference), interval events, observations.
+
+No Python loop runs over worlds. Everything is batched torch on the simulator's device.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from olaf.managers.command import VELOCITY, CommandManager
+from olaf.managers.event import EventManager
+from olaf.managers.observation import ObservationManager
+from olaf.managers.reward import RewardManager
+from olaf.managers.termination import TerminationManager
+from olaf.reference import build_generator
+from olaf.reference import path_frame as pf
+from olaf.robot import Robot, load_robot
+from olaf.rotations import quat_apply, quat_apply_inverse, quat_mul
+from olaf.sim import Simulator, default_device
+from olaf.tasks import TaskCfg
+from olaf.terrain import Terrain
+
+
+@dataclass
+class RobotState:
+    """The measured robot after a step (what observations and rewards read)."""
+
+    torso_pos_w: torch.Tensor
+    torso_quat_w: torch.Tensor
+    torso_lin_vel_w: torch.Tensor
+    torso_ang_vel_w: torch.Tensor
+    torso_pos_p: torch.Tensor  # relative to the path frame (superscript P)
+    torso_quat_p: torch.Tensor
+    torso_lin_vel_p: torch.Tensor
+    torso_ang_vel_p: torch.Tensor
+    torso_lin_vel_b: torch.Tensor  # in the root frame (superscript R)
+    torso_ang_vel_b: torch.Tensor
+    q: torch.Tensor  # backbone joints, actuator order (legs, neck)
+    qd: torch.Tensor
+    qdd: torch.Tensor
+    torque_sq: torch.Tensor  # mean over substeps of tau^2
+    temperature: torch.Tensor
+    temperature_clipped: torch.Tensor
+    temperature_rate_clipped: torch.Tensor  # thermal model's dT/dt at the clipped temperature
+    foot_contact: torch.Tensor  # (N, 2) bool, any substep
+    foot_foot_contact: torch.Tensor
+    foot_dvz_sq_clipped: torch.Tensor  # (N, 2) sum over substeps of min(dv_z^2, dv_max^2)
+    foot_pos_w: torch.Tensor  # (N, 2, 3) sole sites
+    foot_height: torch.Tensor  # (N, 2) above the terrain
+
+
+class ActionHistory:
+    """a_t, a_{t-1}, a_{t-2} for the action-rate and action-acceleration terms."""
+
+    def __init__(self, n: int, dim: int, device):
+        self.current = torch.zeros(n, dim, device=device)
+        self.previous = torch.zeros_like(self.current)
+        self.before_previous = torch.zeros_like(self.current)
+
+    def push(self, action: torch.Tensor) -> None:
+        self.before_previous.copy_(self.previous)
+        self.previous.copy_(self.current)
+        self.current.copy_(action)
+
+    def reset(self, env_ids) -> None:
+        for a in (self.current, self.previous, self.before_previous):
+            a[env_ids] = 0.0
+
+
+class Wrenches:
+    """External forces: a short push on the torso and small persistent disturbances."""
+
+    def __init__(self, robot: Robot, n: int, device):
+        self.disturbance_bodies = robot.body_ids(["torso", "head", "left_foot", "right_foot"])
+        self.push = torch.zeros(n, 6, device=device)
+        self.push_time_left = torch.zeros(n, device=device)
+        self.disturbance = torch.zeros(n, len(self.disturbance_bodies), 6, device=device)
+
+    def total(self, dt: float) -> torch.Tensor:
+        """(N, bodies, 6) to apply during the next step; pushes expire after their duration."""
+        active = (self.push_time_left > 0).float()[:, None]
+        self.push_time_left -= dt
+        w = self.disturbance.clone()
+        w[:, 0] += self.push * active
+        return w
+
+    def reset(self, env_ids) -> None:
+        self.push[env_ids] = 0.0
+        self.push_time_left[env_ids] = 0.0
+        self.disturbance[env_ids] = 0.0
+
+
+class Privileged:
+    """What randomization chose for each world (the critic may see it)."""
+
+    def __init__(self, n: int, num_actions: int, device, friction: float):
+        self.friction = torch.full((n,), friction, device=device)
+        self.mass_com = torch.zeros(n, 5, device=device)
+        self.actuator_scales = torch.ones(n, 3 * num_actions, device=device)
+        self.torso_wrench = torch.zeros(n, 6, device=device)
+
+
+class JointIndex:
+    """Where the legs and the neck sit inside the 15 backbone entries."""
+
+    def __init__(self, robot: Robot, device):
+        names = robot.groups["backbone"]
+        self.legs = torch.tensor([names.index(j) for j in robot.groups["legs"]], device=device)
+        self.neck = torch.tensor([names.index(j) for j in robot.groups["neck"]], device=device)
+
+
+class OlafEnv:
+    """Batched Olaf task (standing or walking) built from a TaskCfg."""
+
+    def __init__(
+        self, cfg: TaskCfg, num_envs: int | None = None, device: str | None = None, robot=None
+    ):
+        self.cfg = cfg
+        self.terrain = Terrain(cfg.terrain)
+        self.robot = self.terrain.apply(robot or load_robot())
+        device = device or (default_device() if cfg.sim.device == "auto" else cfg.sim.device)
+        if num_envs is None:
+            num_envs = cfg.sim.num_envs_cpu if device == "cpu" else cfg.sim.num_envs
+        self.num_envs = int(num_envs)
+        torch.manual_seed(cfg.sim.seed)
+
+        self.sim = Simulator(
+            self.robot,
+            self.num_envs,
+            device=device,
+            nconmax=cfg.sim.nconmax,
+            njmax=cfg.sim.njmax,
+            decimation=cfg.sim.decimation,
+        )
+        self.device = self.sim.torch_device
+        self.dt = self.sim.dt
+        self.max_episode_steps = int(round(cfg.episode_length_s / self.dt))
+        self.kind = cfg.kind
+
+        r, dev = self.robot, self.device
+        self.index = JointIndex(r, dev)
+        self.num_actions = len(r.groups["backbone"])
+        self.q_default = torch.tensor(
+            r.default_joint_pos("backbone"), dtype=torch.float32, device=dev
+        )
+        scale = torch.full((self.num_actions,), cfg.actions.scale_legs, device=dev)
+        scale[self.index.neck] = cfg.actions.scale_neck
+        self.action_scale = scale
+        self.joint_limits = torch.tensor(r.joint_range("backbone"), dtype=torch.float32, device=dev)
+        self.backbone_qpos = torch.tensor(r.qpos_ids("backbone"), device=dev)
+        self.backbone_dof_ids = torch.tensor(r.dof_ids("backbone"), device=dev)
+        self.foot_sites = torch.tensor(r.foot_site_ids, device=dev)
+        self.foot_bodies = torch.tensor(r.foot_body_ids, device=dev)
+        # sole site orientation in its foot body (the right foot body is turned by half a turn)
+        self.foot_site_quat = torch.tensor(
+            r.model.site_quat[r.foot_site_ids], dtype=torch.float32, device=dev
+        )
+        self.friction_geom_ids = torch.tensor(
+            [r.floor_geom_id, *r.foot_geom_ids("left"), *r.foot_geom_ids("right")], device=dev
+        )
+        self.torso_body = r.body_id("torso")
+
+        self.reference = build_generator(r, cfg.kind, cfg.reference, device=dev)
+        self.commands = CommandManager(cfg.commands, cfg.kind, self.num_envs, dev)
+        self.actions = ActionHistory(self.num_envs, self.num_actions, dev)
+        self.wrenches = Wrenches(r, self.num_envs, dev)
+        self.privileged = Privileged(self.num_envs, self.num_actions, dev, friction=1.0)
+        self.episode_step = torch.zeros(self.num_envs, dtype=torch.long, device=dev)
+        self.phase = torch.zeros(self.num_envs, device=dev)
+        self.path_frame = torch.zeros(self.num_envs, 3, device=dev)
+        self._qd_prev = torch.zeros(self.num_envs, self.num_actions, device=dev)
+
+        self.events = EventManager(cfg.events, self)
+        self.terminations = TerminationManager(cfg.terminations, self)
+        self.rewards = RewardManager(cfg.rewards, self)
+        self.extras: dict = {"log": {}}
+
+        all_ids = torch.arange(self.num_envs, device=dev)
+        self.events.apply("startup", all_ids)
+        self._reset_worlds(all_ids)
+        self.observations = ObservationManager(cfg.observations, self)
+        self.obs = self.observations.compute()
+
+    # -----------------------------------------------------------------------------------------
+    # The step.
+
+    def step(self, action: torch.Tensor):
+        a = action.to(self.device).clamp(-self.cfg.actions.clip, self.cfg.actions.clip)
+        self.actions.push(a)
+        wrench = self.wrenches.total(self.dt)
+        self.sim.set_external_wrench(
+            self.wrenches.disturbance_bodies, wrench[..., :3], wrench[..., 3:]
+        )
+        self.privileged.torso_wrench = wrench[:, 0] / wrench.new_tensor([100, 100, 100, 10, 10, 10])
+        self.sim.step(self.q_default + self.action_scale * a)
+        self.episode_step += 1
+
+        self._advance_phase_and_path_frame()
+        self.commands.step(self.dt)
+        self._read_state()
+        self.ref = self.reference(self.path_frame, self.commands.command, self.phase)
+
+        terminated, truncated = self.terminations.compute()
+        reward = self.rewards.compute()
+        done = terminated | truncated
+        self.extras = {"log": {}, "time_outs": truncated}
+        reset_ids = done.nonzero().squeeze(-1)
+        if len(reset_ids):
+            self.extras["log"].update(self.rewards.reset(reset_ids, self.cfg.episode_length_s))
+            self.extras["log"].update(self.terminations.episode_log(reset_ids))
+            self._reset_worlds(reset_ids)
+        self.events.step(self.dt)
+        self.obs = self.observations.compute()
+        return self.obs, reward, terminated, truncated, self.extras
+
+    def _advance_phase_and_path_frame(self) -> None:
+        if self.kind == "walk":
+            self.phase = torch.remainder(self.phase + self.dt / self.reference.period, 1.0)
+            v_path = self.commands.command[:, VELOCITY]
+        else:
+            v_path = torch.zeros(self.num_envs, 3, device=self.device)
+        v = self.sim.views
+        feet = v.site_xpos[:, self.foot_sites]
+        feet_quat = quat_mul(
+            v.xquat[:, self.foot_bodies], self.foot_site_quat.expand(self.num_envs, -1, -1)
+        )
+        torso_pos, torso_quat = v.qpos[:, 0:3], v.qpos[:, 3:7]
+        walking = torch.full((self.num_envs,), self.kind == "walk", device=self.device)
+        self.path_frame = pf.step_path_frame(
+            self.path_frame,
+            walking,
+            v_path,
+            feet,
+            feet_quat,
+            torso_pos,
+            torso_quat,
+            self.dt,
+            self.cfg.reference.path_frame,
+        )
+
+    def _read_state(self) -> None:
+        v, acc, p = self.sim.views, self.sim.accum, self.sim.pipeline.params
+        pos, quat = v.qpos[:, 0:3], v.qpos[:, 3:7]
+        lin_w = v.qvel[:, 0:3]
+        ang_b = v.qvel[:, 3:6]  # MuJoCo's free joint: angular velocity in the body frame
+        ang_w = quat_apply(quat, ang_b)
+        rel = pf.torso_in_path_frame(self.path_frame, pos, quat, lin_w, ang_w)
+        qd = v.qvel[:, self.backbone_dof_ids]
+        lo, hi = self.cfg.thermal.clip
+        temperature = v.temperature
+        t_clip = temperature.clamp(lo, hi)
+        rate_clip = (
+            -p["thermal_alpha"] * (t_clip - p["thermal_T_ambient"])
+            + p["thermal_beta"] * acc.torque_sq_mean
+        )
+        feet = v.site_xpos[:, self.foot_sites]
+        self.state = RobotState(
+            torso_pos_w=pos,
+            torso_quat_w=quat,
+            torso_lin_vel_w=lin_w,
+            torso_ang_vel_w=ang_w,
+            torso_pos_p=rel["pos"],
+            torso_quat_p=rel["quat"],
+            torso_lin_vel_p=rel["lin_vel"],
+            torso_ang_vel_p=rel["ang_vel"],
+            torso_lin_vel_b=quat_apply_inverse(quat, lin_w),
+            torso_ang_vel_b=ang_b,
+            q=v.qpos[:, self.backbone_qpos],
+            qd=qd,
+            qdd=(qd - self._qd_prev) / self.dt,
+            torque_sq=acc.torque_sq_mean,
+            temperature=temperature,
+            temperature_clipped=t_clip,
+            temperature_rate_clipped=rate_clip,
+            foot_contact=acc.foot_contact.bool(),
+            foot_foot_contact=acc.foot_foot_contact.bool(),
+            foot_dvz_sq_clipped=acc.foot_dvz_sq_clipped,
+            foot_pos_w=feet,
+            foot_height=feet[..., 2] - self.terrain.height_at(feet[..., :2]),
+        )
+        self._qd_prev = qd.clone()
+
+    # -----------------------------------------------------------------------------------------
+    # Resets.
+
+    def _reset_worlds(self, env_ids: torch.Tensor) -> None:
+        """Randomize, draw a command and a phase, and start the worlds on the reference."""
+        n, dev = len(env_ids), self.device
+        self.events.apply("reset", env_ids)
+        self.sim.update_constants()  # once for all the inertial fields the events changed
+        self.commands.sample(env_ids)
+        self.phase[env_ids] = torch.rand(n, device=dev) if self.kind == "walk" else 0.0
+        yaw = (2 * torch.rand(n, device=dev) - 1) * torch.pi
+        self.path_frame[env_ids] = torch.stack(
+            (torch.zeros_like(yaw), torch.zeros_like(yaw), yaw), 1
+        )
+        ref = self.reference(
+            self.path_frame[env_ids], self.commands.command[env_ids], self.phase[env_ids]
+        )
+        qpos, qvel = self.reference_to_state(ref, self.path_frame[env_ids])
+        temperature = self.sim.views.temperature[
+            env_ids
+        ].clone()  # set by the initial_temperatures event
+        self.sim.reset(env_ids, qpos=qpos, qvel=qvel, temperature=temperature)
+        self.actions.reset(env_ids)
+        self.wrenches.reset(env_ids)
+        self.events.reset_clocks(env_ids)
+        self.episode_step[env_ids] = 0
+        self._qd_prev[env_ids] = qvel[:, self.backbone_dof_ids]
+        self._read_state()
+        full = self.reference(self.path_frame, self.commands.command, self.phase)
+        self.ref = full
+
+    def reference_to_state(self, ref, frame) -> tuple[torch.Tensor, torch.Tensor]:
+        """MuJoCo qpos, qvel of the robot exactly on the reference (show joints at default)."""
+        n = frame.shape[0]
+        qpos = torch.tensor(
+            self.robot.keyframe_qpos("stand"), dtype=torch.float32, device=self.device
+        )
+        qpos = qpos.repeat(n, 1)
+        qvel = torch.zeros(n, self.robot.model.nv, device=self.device)
+        quat_w = pf.quat_to_world(frame, ref.torso_quat)
+        qpos[:, 0:3] = pf.pos_to_world(frame, ref.torso_pos)
+        qpos[:, 0:3] += torch.stack(
+            (torch.zeros(n, device=self.device),) * 2 + (self.terrain.height_at(qpos[:, :2]),), 1
+        )
+        qpos[:, 3:7] = quat_w
+        qpos[:, self.backbone_qpos] = ref.joint_pos
+        qvel[:, 0:3] = pf.vec_to_world(frame, ref.torso_lin_vel)
+        qvel[:, 3:6] = quat_apply_inverse(quat_w, pf.vec_to_world(frame, ref.torso_ang_vel))
+        qvel[:, self.backbone_dof_ids] = ref.joint_vel
+        return qpos, qvel
+
+    # -----------------------------------------------------------------------------------------
+
+    def terrain_height_samples(self) -> torch.Tensor:
+        """Heights of the terrain at a small grid under the torso and each foot, minus the
+        torso height: what a height scanner would give the critic."""
+        pts = torch.cat(
+            (self.state.torso_pos_w[:, None, :2], self.state.foot_pos_w[..., :2]), dim=1
+        )
+        grid = self.terrain.sample_offsets.to(self.device)  # (k, 2)
+        xy = (pts[:, :, None, :] + grid[None, None]).reshape(self.num_envs, -1, 2)
+        return self.terrain.height_at(xy) - self.state.torso_pos_w[:, 2:3]
+
+    def tracking_error(self) -> torch.Tensor:
+        """Mean absolute backbone joint-tracking error per world (rad): the paper's metric."""
+        return (self.state.q - self.ref.joint_pos).abs().mean(dim=1)
+
+    def observation_dims(self) -> dict[str, int]:
+        return self.observations.dims()
+
+    def close(self) -> None:
+        pass
+
+
+def make_env(task: str | TaskCfg, overrides=(), **kwargs) -> OlafEnv:
+    from olaf.tasks import load_task
+
+    cfg = task if isinstance(task, TaskCfg) else load_task(task, overrides)
+    return OlafEnv(cfg, **kwargs)
+
+
+__all__ = ["OlafEnv", "RobotState", "make_env"]

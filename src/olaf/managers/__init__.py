@@ -1,0 +1,1 @@
+"""Managers built from config: observations, rewards, terminations, events, commands."""

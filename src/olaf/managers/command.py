@@ -1,0 +1,67 @@
+"""Command manager: the control input g_t (paper eq. motion_generation), randomized across its
+full range during training and resampled during episodes."""
+
+from __future__ import annotations
+
+import torch
+
+from olaf.config import ConfigError
+
+# g_t's layout per policy. Standing: neck targets, torso orientation (roll, pitch, yaw relative
+# to the path frame), torso height. Walking: neck targets, path velocity (in the path frame).
+COMMAND_NAMES = {
+    "stand": (
+        "neck_pitch",
+        "neck_yaw",
+        "neck_roll",
+        "torso_roll",
+        "torso_pitch",
+        "torso_yaw",
+        "torso_height",
+    ),
+    "walk": ("neck_pitch", "neck_yaw", "neck_roll", "vx", "vy", "yaw_rate"),
+}
+VELOCITY = slice(3, 6)  # walking: where the path velocity sits in g
+
+
+class CommandManager:
+    def __init__(self, cfg, kind: str, num_envs: int, device):
+        names = COMMAND_NAMES[kind]
+        missing = [n for n in names if n not in cfg.ranges]
+        extra = [n for n in cfg.ranges if n not in names]
+        if missing or extra:
+            raise ConfigError(
+                f"commands.ranges for a {kind} task needs exactly {list(names)}"
+                f"{'; missing ' + str(missing) if missing else ''}"
+                f"{'; unknown ' + str(extra) if extra else ''}"
+            )
+        self.kind, self.names, self.cfg, self.device = kind, names, cfg, device
+        r = torch.tensor([cfg.ranges[n] for n in names], dtype=torch.float32, device=device)
+        self.low, self.high = r[:, 0], r[:, 1]
+        self.command = torch.zeros(num_envs, len(names), device=device)
+        self.time_left = torch.zeros(num_envs, device=device)
+
+    @property
+    def dim(self) -> int:
+        return len(self.names)
+
+    def sample(self, env_ids: torch.Tensor) -> None:
+        n = len(env_ids)
+        g = self.low + (self.high - self.low) * torch.rand(n, self.dim, device=self.device)
+        if self.kind == "walk" and self.cfg.zero_probability > 0:
+            still = torch.rand(n, device=self.device) < self.cfg.zero_probability
+            g[:, VELOCITY] = torch.where(still[:, None], 0.0, g[:, VELOCITY])
+        self.command[env_ids] = g
+        lo, hi = self.cfg.resample_s
+        self.time_left[env_ids] = lo + (hi - lo) * torch.rand(n, device=self.device)
+
+    def step(self, dt: float) -> None:
+        self.time_left -= dt
+        due = (self.time_left <= 0).nonzero().squeeze(-1)
+        if len(due):
+            self.sample(due)
+
+    def set(self, env_ids, values: torch.Tensor) -> None:
+        """Scripted commands (play, evaluation): hold these until told otherwise."""
+        self.command[env_ids] = values
+        self.time_left[env_ids] = float("inf")

@@ -1,0 +1,51 @@
+"""Reward manager: r_t = dt * sum_i w_i * term_i (paper eq. reward, Tables II and III).
+
+Multiplying by the policy step dt (as Isaac Lab and legged_gym do) makes the return independent
+of the control rate; the relative weights are the paper's. A weight of 0 drops the term (it is
+not evaluated). Episode sums per term are kept for logging under ``Episode_Reward/<term>``.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from olaf.managers.base import resolve_term
+from olaf.terms import rewards as reward_terms
+
+
+class RewardManager:
+    def __init__(self, cfg: dict, env):
+        self.env = env
+        self.dt = env.dt
+        self.names: list[str] = []
+        self.weights: list[float] = []
+        self._terms = []
+        for name, term in cfg.items():
+            fn = resolve_term(reward_terms, "reward", name, term.func, term.params)
+            if term.weight == 0.0:
+                continue
+            setup = getattr(fn, "setup", None)
+            if setup is not None:
+                setup(env, **term.params)
+            self.names.append(name)
+            self.weights.append(float(term.weight))
+            self._terms.append((fn, dict(term.params)))
+        n = env.num_envs
+        self.episode_sums = torch.zeros(n, len(self.names), device=env.device)
+        self.last_terms = torch.zeros(n, len(self.names), device=env.device)  # unweighted, per step
+
+    def compute(self) -> torch.Tensor:
+        env = self.env
+        for i, (fn, params) in enumerate(self._terms):
+            self.last_terms[:, i] = fn(env, **params)
+        weighted = self.last_terms * self.last_terms.new_tensor(self.weights) * self.dt
+        self.episode_sums += weighted
+        return weighted.sum(dim=1)
+
+    def reset(self, env_ids: torch.Tensor, episode_length_s: float) -> dict[str, torch.Tensor]:
+        """Per-term mean episode return per second of the ended episodes, then zero them."""
+        if len(self.names) == 0:
+            return {}
+        sums = self.episode_sums[env_ids].mean(dim=0) / episode_length_s
+        self.episode_sums[env_ids] = 0.0
+        return {f"Episode_Reward/{n}": sums[i] for i, n in enumerate(self.names)}

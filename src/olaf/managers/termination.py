@@ -1,0 +1,41 @@
+"""Termination manager: failures (terminated) and time-outs (truncated), kept apart."""
+
+from __future__ import annotations
+
+import torch
+
+from olaf.managers.base import resolve_term
+from olaf.terms import terminations as termination_terms
+
+
+class TerminationManager:
+    def __init__(self, cfg: dict, env):
+        self.env = env
+        self._terms = []
+        for name, t in cfg.items():
+            fn = resolve_term(termination_terms, "termination", name, t.func, t.params)
+            self._terms.append((name, fn, dict(t.params), t.time_out))
+        self.names = [n for n, *_ in self._terms]
+        self.last = {
+            n: torch.zeros(env.num_envs, dtype=torch.bool, device=env.device) for n in self.names
+        }
+
+    def compute(self) -> tuple[torch.Tensor, torch.Tensor]:
+        n, dev = self.env.num_envs, self.env.device
+        terminated = torch.zeros(n, dtype=torch.bool, device=dev)
+        truncated = torch.zeros(n, dtype=torch.bool, device=dev)
+        for name, fn, params, is_time_out in self._terms:
+            hit = fn(self.env, **params)
+            self.last[name] = hit
+            if is_time_out:
+                truncated |= hit
+            else:
+                terminated |= hit
+        # A world that fails on its last step failed: no bootstrap.
+        truncated &= ~terminated
+        return terminated, truncated
+
+    def episode_log(self, env_ids: torch.Tensor) -> dict[str, torch.Tensor]:
+        return {
+            f"Episode_Termination/{n}": self.last[n][env_ids].float().mean() for n in self.names
+        }

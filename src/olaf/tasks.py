@@ -1,0 +1,142 @@
+"""Task configuration: the schema of ``envs/*.yaml`` and how a task name becomes a config.
+
+A task file composes the pieces with ``_include_`` (the reward set from ``rewards/``, shared
+defaults from ``envs/common.yaml``) and overrides what differs. Every table of terms (rewards,
+observations, terminations, events) maps a term name to its config; the term's function is the
+``func`` field or, when that is empty, the name itself. ``python train.py task=olaf_walk
+rewards.impact_reduction.weight=0`` is one ablation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from olaf.config import ConfigError, load_config
+from olaf.paths import ENVS_DIR
+from olaf.reference.params import ReferenceParams, load_reference_params
+
+OPEN = {"open": True}
+
+
+@dataclass
+class TermCfg:
+    """One reward term: Table II's expression times its Table III weight."""
+
+    weight: float = 0.0
+    func: str = ""
+    params: dict[str, Any] = field(default_factory=dict, metadata=OPEN)
+
+
+@dataclass
+class ObsTermCfg:
+    func: str = ""
+    scale: float = 1.0
+    noise: float = 0.0  # half-width of uniform additive noise, in the term's units (before scale)
+    clip: float | None = None  # after scale
+    params: dict[str, Any] = field(default_factory=dict, metadata=OPEN)
+
+
+@dataclass
+class ObsGroupCfg:
+    terms: dict[str, ObsTermCfg] = field(default_factory=dict)
+    noise: bool = True  # add the terms' noise (policy: yes; privileged critic: no)
+
+
+@dataclass
+class TerminationTermCfg:
+    func: str = ""
+    time_out: bool = False  # a time-out is a truncation: PPO bootstraps through it
+    params: dict[str, Any] = field(default_factory=dict, metadata=OPEN)
+
+
+@dataclass
+class EventTermCfg:
+    func: str = ""
+    mode: Literal["startup", "reset", "interval"] = "reset"
+    interval_s: tuple[float, float] = (10.0, 15.0)  # interval mode: next event drawn uniformly
+    enabled: bool = True
+    params: dict[str, Any] = field(default_factory=dict, metadata=OPEN)
+
+
+@dataclass
+class CommandCfg:
+    """The control input g_t, sampled uniformly per dimension and resampled during episodes."""
+
+    ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
+    resample_s: tuple[float, float] = (3.0, 8.0)
+    zero_probability: float = 0.0  # walking: share of commands that stand still (zero velocity)
+
+
+@dataclass
+class ActionCfg:
+    """a_t: backbone joint position targets as offsets from the default pose, times scale."""
+
+    scale_legs: float = 0.5
+    scale_neck: float = 0.5
+    clip: float = 10.0
+
+
+@dataclass
+class ThermalCfg:
+    """Temperatures as the policy and the rewards see them (paper Table I, right half)."""
+
+    clip: tuple[float, float] = (70.0, 85.0)
+    T_max: float = 80.0
+
+
+@dataclass
+class TerrainCfg:
+    kind: Literal["flat", "rough"] = "flat"
+    roughness_m: float = 0.02  # rough: peak-to-peak height of the bumps
+    bump_size_m: float = 0.4  # rough: horizontal scale of the bumps
+    size_m: float = 20.0  # rough: side of the square heightfield
+    resolution_m: float = 0.05
+    seed: int = 0
+
+
+@dataclass
+class SimCfg:
+    num_envs: int = 4096
+    num_envs_cpu: int = 8  # used instead of num_envs when the device is the CPU
+    device: str = "auto"  # auto: cuda if present, else cpu
+    decimation: int = 12  # 600 Hz physics under a 50 Hz policy
+    nconmax: int | None = None  # contacts per world; None: the simulator's bound for Olaf
+    njmax: int | None = None  # constraint rows per world; None: likewise
+    seed: int = 0
+
+
+@dataclass
+class TaskCfg:
+    name: str = ""
+    kind: Literal["stand", "walk"] = "walk"
+    episode_length_s: float = 20.0
+    sim: SimCfg = field(default_factory=SimCfg)
+    terrain: TerrainCfg = field(default_factory=TerrainCfg)
+    # Generator and path-frame parameters; defaults from robots/olaf/reference.yaml.
+    reference: ReferenceParams = field(default_factory=load_reference_params)
+    commands: CommandCfg = field(default_factory=CommandCfg)
+    actions: ActionCfg = field(default_factory=ActionCfg)
+    thermal: ThermalCfg = field(default_factory=ThermalCfg)
+    observations: dict[str, ObsGroupCfg] = field(default_factory=dict)
+    rewards: dict[str, TermCfg] = field(default_factory=dict)
+    terminations: dict[str, TerminationTermCfg] = field(default_factory=dict)
+    events: dict[str, EventTermCfg] = field(default_factory=dict)
+
+
+def available_tasks() -> list[str]:
+    return sorted(p.stem for p in ENVS_DIR.glob("olaf_*.yaml"))
+
+
+def task_path(name: str):
+    path = ENVS_DIR / f"{name}.yaml"
+    if not path.exists():
+        raise ConfigError(f"unknown task {name!r}; available: {', '.join(available_tasks())}")
+    return path
+
+
+def load_task(name: str, overrides=()) -> TaskCfg:
+    """The task config of ``envs/<name>.yaml`` with dotted overrides applied."""
+    cfg = load_config(TaskCfg, task_path(name), overrides)
+    return cfg if cfg.name else dataclasses.replace(cfg, name=name)

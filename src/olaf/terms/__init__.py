@@ -1,0 +1,1 @@
+"""Term functions the managers call by name: observations, rewards, terminations, events."""

@@ -1,0 +1,217 @@
+"""Reward terms of the paper's Table II, one function each.
+
+Each term returns the table's expression for every world, shape (num_envs,): imitation terms are
+positive (exp kernels, contact, survival), regularisation and limit terms are negative penalties.
+The reward manager multiplies each by its Table III weight (all positive) and by the policy step
+dt, and sums. The math is in small pure functions on tensors (``*_penalty``, ``exp_kernel``) so
+tests can check them against hand-computed values; the ``(env, **params)`` wrappers only pick the
+quantities out of the environment.
+
+Which quantities: ``env.state`` holds the measured robot (torso pose and velocities relative to
+the path frame, backbone joint positions, velocities, accelerations, torques, temperatures, foot
+contacts and the per-substep accumulators of the simulator); ``env.ref`` holds the kinematic
+target x_t of the same step; ``env.actions`` holds a_t, a_{t-1}, a_{t-2}.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from olaf.rotations import quat_box_minus
+
+# ---------------------------------------------------------------------------------------------
+# Pure functions
+
+
+def exp_kernel(error_sq: torch.Tensor, scale: float) -> torch.Tensor:
+    """exp(-scale * ||e||^2): 1 on the reference, falling off with the squared error."""
+    return torch.exp(-scale * error_sq)
+
+
+def squared_norm(x: torch.Tensor) -> torch.Tensor:
+    return torch.sum(torch.square(x), dim=-1)
+
+
+def thermal_cbf_penalty(
+    temperature: torch.Tensor, temperature_rate: torch.Tensor, t_max: float, gamma: float
+) -> torch.Tensor:
+    """-|| min(-dT/dt + gamma (T_max - T), 0) ||_1 over actuators (paper eq. temp_cbf).
+
+    Zero while the barrier condition holds: below T_max any rate up to gamma (T_max - T) is
+    allowed; above it the temperature must fall at least that fast.
+    """
+    violation = torch.clamp(-temperature_rate + gamma * (t_max - temperature), max=0.0)
+    return -torch.sum(torch.abs(violation), dim=-1)
+
+
+def joint_limit_cbf_penalty(
+    q: torch.Tensor,
+    qd: torch.Tensor,
+    q_min: torch.Tensor,
+    q_max: torch.Tensor,
+    margin: float,
+    gamma: float,
+) -> torch.Tensor:
+    """Lower plus upper joint-limit CBF violations (paper eq. joint_cbf_condition), summed."""
+    lower = torch.clamp(qd + gamma * (q - (q_min + margin)), max=0.0)
+    upper = torch.clamp(-qd + gamma * ((q_max - margin) - q), max=0.0)
+    return -(torch.sum(torch.abs(lower), dim=-1) + torch.sum(torch.abs(upper), dim=-1))
+
+
+def clipped_impact_penalty(dv_z_sq: torch.Tensor, dv_max: float) -> torch.Tensor:
+    """-sum over feet (and substeps) of min(dv_z^2, dv_max^2): the sound-suppression term.
+
+    ``dv_z_sq`` holds squared vertical velocity changes between physics substeps, any shape
+    (num_envs, ...); saturating keeps contact-solver spikes from swamping the critic.
+    """
+    return -torch.sum(torch.clamp(dv_z_sq, max=dv_max**2).flatten(1), dim=-1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Imitation
+
+
+def torso_position_xy(env, scale: float = 200.0) -> torch.Tensor:
+    err = env.state.torso_pos_p[:, :2] - env.ref.torso_pos[:, :2]
+    return exp_kernel(squared_norm(err), scale)
+
+
+def torso_orientation(env, scale: float = 20.0) -> torch.Tensor:
+    err = quat_box_minus(env.state.torso_quat_p, env.ref.torso_quat)
+    return exp_kernel(squared_norm(err), scale)
+
+
+def linear_velocity_xy(env, scale: float = 8.0) -> torch.Tensor:
+    err = env.state.torso_lin_vel_p[:, :2] - env.ref.torso_lin_vel[:, :2]
+    return exp_kernel(squared_norm(err), scale)
+
+
+def linear_velocity_z(env, scale: float = 8.0) -> torch.Tensor:
+    err = env.state.torso_lin_vel_p[:, 2] - env.ref.torso_lin_vel[:, 2]
+    return exp_kernel(torch.square(err), scale)
+
+
+def angular_velocity_xy(env, scale: float = 2.0) -> torch.Tensor:
+    err = env.state.torso_ang_vel_p[:, :2] - env.ref.torso_ang_vel[:, :2]
+    return exp_kernel(squared_norm(err), scale)
+
+
+def angular_velocity_z(env, scale: float = 2.0) -> torch.Tensor:
+    err = env.state.torso_ang_vel_p[:, 2] - env.ref.torso_ang_vel[:, 2]
+    return exp_kernel(torch.square(err), scale)
+
+
+def leg_joint_position(env) -> torch.Tensor:
+    i = env.index.legs
+    return -squared_norm(env.state.q[:, i] - env.ref.joint_pos[:, i])
+
+
+def neck_joint_position(env) -> torch.Tensor:
+    i = env.index.neck
+    return -squared_norm(env.state.q[:, i] - env.ref.joint_pos[:, i])
+
+
+def leg_joint_velocity(env) -> torch.Tensor:
+    i = env.index.legs
+    return -squared_norm(env.state.qd[:, i] - env.ref.joint_vel[:, i])
+
+
+def neck_joint_velocity(env) -> torch.Tensor:
+    i = env.index.neck
+    return -squared_norm(env.state.qd[:, i] - env.ref.joint_vel[:, i])
+
+
+def contact(env) -> torch.Tensor:
+    """Number of feet whose ground contact matches the reference's c_L, c_R."""
+    match = env.state.foot_contact == (env.ref.contact > 0.5)
+    return match.float().sum(dim=-1)
+
+
+def survival(env) -> torch.Tensor:
+    return torch.ones(env.num_envs, device=env.device)
+
+
+# ---------------------------------------------------------------------------------------------
+# Regularisation
+
+
+def joint_torques(env) -> torch.Tensor:
+    """-||tau||^2 of the applied backbone torques, averaged over the step's physics substeps."""
+    return -torch.sum(env.state.torque_sq, dim=-1)
+
+
+def joint_acceleration(env) -> torch.Tensor:
+    return -squared_norm(env.state.qdd)
+
+
+def _action_rate(env, i) -> torch.Tensor:
+    a = env.actions
+    return -squared_norm(a.current[:, i] - a.previous[:, i])
+
+
+def _action_acceleration(env, i) -> torch.Tensor:
+    a = env.actions
+    return -squared_norm(a.current[:, i] - 2.0 * a.previous[:, i] + a.before_previous[:, i])
+
+
+def leg_action_rate(env) -> torch.Tensor:
+    return _action_rate(env, env.index.legs)
+
+
+def neck_action_rate(env) -> torch.Tensor:
+    return _action_rate(env, env.index.neck)
+
+
+def leg_action_acceleration(env) -> torch.Tensor:
+    return _action_acceleration(env, env.index.legs)
+
+
+def neck_action_acceleration(env) -> torch.Tensor:
+    return _action_acceleration(env, env.index.neck)
+
+
+# ---------------------------------------------------------------------------------------------
+# Limits
+
+
+def neck_temperature(env, t_max: float = 80.0, gamma: float = 0.312) -> torch.Tensor:
+    """Thermal CBF on the neck actuators, on temperatures clipped as the policy sees them.
+
+    dT/dt comes from the thermal model at the clipped temperature with the step's mean tau^2, so
+    at the upper clip (85 degC) and tau = 0 the condition holds exactly when gamma <= 0.312.
+    """
+    i = env.index.neck
+    temperature = env.state.temperature_clipped[:, i]
+    rate = env.state.temperature_rate_clipped[:, i]
+    return thermal_cbf_penalty(temperature, rate, t_max, gamma)
+
+
+def joint_limits(env, margin: float = 0.1, gamma: float = 20.0) -> torch.Tensor:
+    s = env.state
+    return joint_limit_cbf_penalty(
+        s.q, s.qd, env.joint_limits[:, 0], env.joint_limits[:, 1], margin, gamma
+    )
+
+
+def foot_foot_collision(env) -> torch.Tensor:
+    return -env.state.foot_foot_contact.float()
+
+
+# ---------------------------------------------------------------------------------------------
+# Impact reduction
+
+
+def impact_reduction(env, dv_max: float = 1.0) -> torch.Tensor:
+    """-sum over feet and substeps of min(dv_z^2, dv_max^2).
+
+    The simulator saturates each substep's dv_z^2 as it accumulates (the per-substep values are
+    never stored); ``setup`` hands it dv_max when the reward manager is built.
+    """
+    return -torch.sum(env.state.foot_dvz_sq_clipped, dim=-1)
+
+
+def _impact_reduction_setup(env, dv_max: float = 1.0) -> None:
+    env.sim.set_impact_dv_max(dv_max)
+
+
+impact_reduction.setup = _impact_reduction_setup

@@ -1,0 +1,104 @@
+"""Terrain: the flat floor of olaf.xml, or a mildly rough heightfield in its place.
+
+The rough terrain is a sum of smooth random bumps on a square grid (deterministic per seed).
+``height_at`` gives the ground height under any (x, y) in batched torch, from the same grid the
+physics uses, so the critic's height samples and the foot heights match what MuJoCo collides with.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import torch
+
+from olaf.robot import Robot, build_spec
+
+# Critic height samples: a 3 x 3 grid of 5 cm pitch around each sample point.
+_OFFSETS = torch.tensor([(dx, dy) for dx in (-0.05, 0.0, 0.05) for dy in (-0.05, 0.0, 0.05)])
+
+
+def rough_heights(
+    size_m: float, resolution_m: float, roughness_m: float, bump_size_m: float, seed: int
+):
+    """(n, n) heights in [0, roughness]: smoothed noise, zero-mean flattened at the centre."""
+    n = int(round(size_m / resolution_m)) + 1
+    rng = np.random.default_rng(seed)
+    noise = rng.standard_normal((n, n))
+    # Smooth with a separable Gaussian of width ~bump_size.
+    sigma = max(bump_size_m / resolution_m / 2.0, 1.0)
+    k = np.arange(-int(3 * sigma), int(3 * sigma) + 1)
+    g = np.exp(-0.5 * (k / sigma) ** 2)
+    g /= g.sum()
+    for axis in (0, 1):
+        noise = np.apply_along_axis(lambda v: np.convolve(v, g, mode="same"), axis, noise)
+    h = noise - noise.min()
+    h = roughness_m * h / max(h.max(), 1e-12)
+    return h
+
+
+@dataclasses.dataclass
+class Terrain:
+    cfg: object  # olaf.tasks.TerrainCfg
+
+    def __post_init__(self):
+        c = self.cfg
+        self.heights = None
+        if c.kind == "rough":
+            self.heights = rough_heights(
+                c.size_m, c.resolution_m, c.roughness_m, c.bump_size_m, c.seed
+            )
+        self._torch_heights = {}
+        self.sample_offsets = _OFFSETS
+
+    @property
+    def is_flat(self) -> bool:
+        return self.heights is None
+
+    def apply(self, robot: Robot) -> Robot:
+        """The robot on this terrain: itself when flat, else a copy with a heightfield floor."""
+        if self.is_flat:
+            return robot
+        spec = build_spec(robot.xml_path, robot.params)
+        n = self.heights.shape[0]
+        half = 0.5 * self.cfg.size_m
+        top = float(self.heights.max())
+        spec.add_hfield(
+            name="terrain",
+            size=[half, half, max(top, 1e-3), 0.05],
+            nrow=n,
+            ncol=n,
+            userdata=(self.heights / max(top, 1e-3)).astype(np.float32).ravel().tolist(),
+        )
+        floor = spec.geom("floor")
+        floor.type = mujoco.mjtGeom.mjGEOM_HFIELD
+        floor.hfieldname = "terrain"
+        model = spec.compile()
+        model.hfield_data[:] = (self.heights / max(top, 1e-3)).ravel()
+        # Keyframes stand on z = 0: lift them onto the ground under the origin.
+        model.key_qpos[:, 2] += self._height_np(0.0, 0.0)
+        return dataclasses.replace(robot, model=model)
+
+    def _height_np(self, x: float, y: float) -> float:
+        return float(self.height_at(torch.tensor([[x, y]], dtype=torch.float32))[0])
+
+    def height_at(self, xy: torch.Tensor) -> torch.Tensor:
+        """Ground height (...,) under points xy (..., 2), bilinear on the heightfield grid."""
+        if self.is_flat:
+            return torch.zeros(xy.shape[:-1], dtype=xy.dtype, device=xy.device)
+        h = self._torch_heights.get(xy.device)
+        if h is None:
+            h = self._torch_heights[xy.device] = torch.tensor(
+                self.heights, dtype=torch.float32, device=xy.device
+            )
+        n = h.shape[0]
+        half = 0.5 * self.cfg.size_m
+        # MuJoCo's hfield: row index along y, column along x, from -half to +half.
+        u = ((xy[..., 0] + half) / self.cfg.size_m * (n - 1)).clamp(0, n - 1.001)
+        v = ((xy[..., 1] + half) / self.cfg.size_m * (n - 1)).clamp(0, n - 1.001)
+        c0, r0 = u.floor().long(), v.floor().long()
+        fu, fv = u - c0, v - r0
+        h00, h01 = h[r0, c0], h[r0, c0 + 1]
+        h10, h11 = h[r0 + 1, c0], h[r0 + 1, c0 + 1]
+        return (1 - fv) * ((1 - fu) * h00 + fu * h01) + fv * ((1 - fu) * h10 + fu * h11)

@@ -1,0 +1,73 @@
+"""The two tasks end to end on Warp's CPU device: shapes, resets, time-outs, randomization."""
+
+import pytest
+import torch
+
+from olaf.config import ConfigError
+from olaf.env import OlafEnv
+from olaf.tasks import load_task
+
+NUM = 4
+
+
+@pytest.fixture(scope="module", params=["olaf_stand", "olaf_walk"])
+def env(request):
+    cfg = load_task(request.param, ["episode_length_s=1.0"])  # time-outs within the test
+    return OlafEnv(cfg, num_envs=NUM, device="cpu")
+
+
+def test_observation_groups_have_the_papers_state(env):
+    dims = env.observation_dims()
+    # p^P 3, theta^P 4, v^R 3, omega^R 3, q 15, qd 15, a_{t-1}, a_{t-2} 30, neck T 3, then g_t
+    # (standing: neck 3 + torso rpy 3 + height 1; walking: neck 3 + path velocity 3, + phase 2).
+    expected = 76 + (7 if env.kind == "stand" else 6 + 2)
+    assert dims["policy"] == expected
+    assert dims["critic"] > dims["policy"]
+    assert env.obs["policy"].shape == (NUM, expected)
+
+
+def test_200_random_steps_without_nan_with_resets_and_separate_time_outs(env):
+    torch.manual_seed(0)
+    saw_time_out = saw_failure = saw_log = False
+    for _ in range(200):
+        obs, rew, terminated, truncated, extras = env.step(torch.randn(NUM, env.num_actions))
+        assert torch.isfinite(obs["policy"]).all() and torch.isfinite(obs["critic"]).all()
+        assert torch.isfinite(rew).all()
+        assert not torch.any(terminated & truncated)
+        assert torch.equal(extras["time_outs"], truncated)
+        saw_time_out |= bool(truncated.any())
+        saw_failure |= bool(terminated.any())
+        saw_log |= any(k.startswith("Episode_Reward/") for k in extras["log"])
+    assert saw_time_out  # 1 s episodes: every world timed out at least once
+    assert saw_failure  # unit-variance random actions knock Olaf over
+    assert saw_log  # per-term episode sums are reported when worlds reset
+
+
+def test_reset_starts_on_the_reference(env):
+    ids = torch.arange(NUM)
+    env._reset_worlds(ids)
+    assert env.tracking_error().max().item() < 1e-4
+    err = env.state.torso_pos_p[:, :2] - env.ref.torso_pos[:, :2]
+    assert err.abs().max().item() < 1e-4
+
+
+def test_randomization_stays_in_range_and_differs_between_worlds(env):
+    env._reset_worlds(torch.arange(NUM))
+    mu = env.privileged.friction
+    assert torch.all((mu >= 0.4) & (mu <= 1.2))
+    assert mu.unique().numel() == NUM
+    kp = env.sim.get_field("kp")
+    kp0 = env.sim.field_default("kp")
+    ratio = kp / kp0
+    assert torch.all((ratio >= 0.9 - 1e-6) & (ratio <= 1.1 + 1e-6))
+    assert not torch.allclose(kp[0], kp[1])
+    # the neck starts hot or cold, spanning the clip range
+    t_neck = env.state.temperature[:, env.index.neck]
+    assert torch.all((t_neck >= 45.0) & (t_neck <= 88.0))
+
+
+def test_a_reward_ablation_is_one_override():
+    cfg = load_task("olaf_walk", ["rewards.impact_reduction.weight=0"])
+    assert cfg.rewards["impact_reduction"].weight == 0.0
+    with pytest.raises(ConfigError, match="did you mean: impact_reduction"):
+        load_task("olaf_walk", ["rewards.impact_reductoin.weight=0"])

@@ -1,0 +1,219 @@
+"""The paper's reward terms (Table II) and weights (Table III), on constructed states."""
+
+import math
+from types import SimpleNamespace
+
+import pytest
+import torch
+
+from olaf.config import ConfigError
+from olaf.managers.reward import RewardManager
+from olaf.rotations import quat_box_minus, quat_from_rpy
+from olaf.tasks import load_task
+from olaf.terms import rewards as R
+
+# Table III: standing / walking weights.
+TABLE_III = {
+    "torso_position_xy": (1.0, 4.0),
+    "torso_orientation": (2.0, 1.5),
+    "linear_velocity_xy": (1.5, 2.5),
+    "linear_velocity_z": (1.0, 1.0),
+    "angular_velocity_z": (1.5, 1.5),
+    "leg_joint_position": (15.0, 15.0),
+    "neck_joint_position": (40.0, 40.0),
+    "leg_joint_velocity": (1.0e-3, 1.0e-3),
+    "neck_joint_velocity": (0.5, 0.5),
+    "contact": (2.0, 1.0),
+    "survival": (20.0, 20.0),
+    "neck_action_rate": (5.0, 10.0),
+    "leg_action_rate": (2.0, 5.0),
+    "leg_action_acceleration": (0.5, 1.0),
+    "neck_action_acceleration": (15.0, 10.0),
+    "neck_temperature": (2.0, 2.0),
+    "joint_limits": (0.5, 0.2),
+    "foot_foot_collision": (10.0, 10.0),
+    "impact_reduction": (2.5e-3, 2.5e-3),
+    "joint_torques": (1.0e-3, 1.0e-3),
+    "joint_acceleration": (2.5e-6, 2.5e-6),
+}
+
+
+@pytest.mark.parametrize("task, column", [("olaf_stand", 0), ("olaf_walk", 1)])
+def test_reward_weights_are_table_III(task, column):
+    cfg = load_task(task)
+    for name, weights in TABLE_III.items():
+        assert cfg.rewards[name].weight == pytest.approx(weights[column]), name
+    # Table III lists no angular-velocity-xy weight: BDX's 0.5.
+    assert cfg.rewards["angular_velocity_xy"].weight == 0.5
+    assert set(cfg.rewards) == set(TABLE_III) | {"angular_velocity_xy"}
+
+
+def test_thermal_cbf_is_zero_while_below_the_limit_and_cooling():
+    t = torch.tensor([[70.0, 75.0, 79.9]])
+    cooling = torch.tensor([[-0.1, 0.0, -1.0]])
+    assert R.thermal_cbf_penalty(t, cooling, 80.0, 0.312).item() == 0.0
+
+
+def test_thermal_cbf_allows_heating_up_to_gamma_times_the_margin():
+    t = torch.tensor([[70.0]])
+    allowed = 0.312 * (80.0 - 70.0)
+    assert R.thermal_cbf_penalty(t, torch.tensor([[allowed]]), 80.0, 0.312).item() == 0.0
+    pen = R.thermal_cbf_penalty(t, torch.tensor([[allowed + 0.5]]), 80.0, 0.312).item()
+    assert pen == pytest.approx(-0.5)
+
+
+def test_thermal_cbf_penalizes_being_hot_unless_cooling_fast_enough():
+    t = torch.tensor([[84.0, 84.0]])
+    rate = torch.tensor([[0.0, -0.312 * 4.0]])  # not cooling; cooling exactly fast enough
+    pen = R.thermal_cbf_penalty(t, rate, 80.0, 0.312)
+    assert pen.item() == pytest.approx(-0.312 * 4.0)  # only the first actuator violates
+
+
+def test_gamma_T_0312_keeps_the_barrier_feasible_at_the_85C_clip():
+    """At the clip with no torque the model cools at alpha (85 - T_amb): the barrier holds."""
+    alpha, t_amb, t = 0.038, 43.94, 85.0
+    rate = -alpha * (t - t_amb)
+    assert R.thermal_cbf_penalty(torch.tensor([[t]]), torch.tensor([[rate]]), 80.0, 0.312) == 0.0
+    assert R.thermal_cbf_penalty(torch.tensor([[t]]), torch.tensor([[rate]]), 80.0, 0.33) < 0.0
+
+
+def test_joint_limit_cbf_is_zero_inside_the_margin_and_penalizes_approach():
+    q_min, q_max = torch.tensor([-1.0]), torch.tensor([1.0])
+    inside = R.joint_limit_cbf_penalty(
+        torch.tensor([[0.0]]), torch.tensor([[0.0]]), q_min, q_max, 0.1, 20.0
+    )
+    assert inside.item() == 0.0
+    # 0.05 rad past the lower margin, at rest: violation gamma * 0.05 = 1.0
+    q = torch.tensor([[-0.95]])
+    past = R.joint_limit_cbf_penalty(q, torch.tensor([[0.0]]), q_min, q_max, 0.1, 20.0)
+    assert past.item() == pytest.approx(-1.0, rel=1e-5)
+    # moving back inside fast enough satisfies it
+    back = R.joint_limit_cbf_penalty(q, torch.tensor([[1.5]]), q_min, q_max, 0.1, 20.0)
+    assert back.item() == 0.0
+    # rushing toward the upper limit from inside the margin band: qd > gamma * h
+    rush = R.joint_limit_cbf_penalty(
+        torch.tensor([[0.8]]), torch.tensor([[3.0]]), q_min, q_max, 0.1, 20.0
+    )
+    assert rush.item() == pytest.approx(-(3.0 - 20.0 * 0.1), rel=1e-5)
+
+
+def test_impact_penalty_saturates_at_dv_max():
+    dv_sq = torch.tensor([[0.01, 4.0]])  # a soft and a hard landing, m^2/s^2
+    assert R.clipped_impact_penalty(dv_sq, 1.0).item() == pytest.approx(-(0.01 + 1.0))
+
+
+def test_orientation_error_is_the_so3_log_map():
+    q_ref = quat_from_rpy(torch.tensor([0.0]), torch.tensor([0.0]), torch.tensor([0.3]))
+    q = quat_from_rpy(torch.tensor([0.0]), torch.tensor([0.2]), torch.tensor([0.3]))
+    err = quat_box_minus(q, q_ref)
+    torch.testing.assert_close(err, torch.tensor([[0.0, 0.2, 0.0]]), atol=1e-6, rtol=0)
+
+
+def _env_with(num=2, **state):
+    idx = SimpleNamespace(legs=torch.arange(12), neck=torch.arange(12, 15))
+    z = torch.zeros(num, 15)
+    ref = SimpleNamespace(
+        torso_pos=torch.zeros(num, 3),
+        torso_quat=torch.tensor([[1.0, 0, 0, 0]]).repeat(num, 1),
+        torso_lin_vel=torch.zeros(num, 3),
+        torso_ang_vel=torch.zeros(num, 3),
+        joint_pos=z.clone(),
+        joint_vel=z.clone(),
+        contact=torch.ones(num, 2),
+    )
+    s = dict(
+        torso_pos_p=torch.zeros(num, 3),
+        torso_quat_p=torch.tensor([[1.0, 0, 0, 0]]).repeat(num, 1),
+        torso_lin_vel_p=torch.zeros(num, 3),
+        torso_ang_vel_p=torch.zeros(num, 3),
+        q=z.clone(),
+        qd=z.clone(),
+        qdd=z.clone(),
+        torque_sq=z.clone(),
+        temperature_clipped=torch.full((num, 15), 70.0),
+        temperature_rate_clipped=z.clone(),
+        foot_contact=torch.ones(num, 2, dtype=torch.bool),
+        foot_foot_contact=torch.zeros(num, dtype=torch.bool),
+        foot_dvz_sq_clipped=torch.zeros(num, 2),
+    )
+    s.update(state)
+    actions = SimpleNamespace(current=z.clone(), previous=z.clone(), before_previous=z.clone())
+    limits = torch.tensor([[-1.0, 1.0]]).repeat(15, 1)
+    return SimpleNamespace(
+        num_envs=num,
+        device="cpu",
+        dt=0.02,
+        index=idx,
+        ref=ref,
+        state=SimpleNamespace(**s),
+        actions=actions,
+        joint_limits=limits,
+    )
+
+
+def test_imitation_terms_are_one_on_the_reference_and_penalties_zero():
+    env = _env_with()
+    for name in (
+        "torso_position_xy",
+        "torso_orientation",
+        "linear_velocity_xy",
+        "angular_velocity_z",
+    ):
+        assert torch.all(getattr(R, name)(env) == 1.0), name
+    assert torch.all(R.contact(env) == 2.0)
+    for name in (
+        "leg_joint_position",
+        "neck_joint_velocity",
+        "joint_torques",
+        "leg_action_rate",
+        "neck_action_acceleration",
+        "foot_foot_collision",
+        "impact_reduction",
+    ):
+        assert torch.all(getattr(R, name)(env) == 0.0), name
+
+
+def test_torso_position_kernel_matches_hand_computation():
+    env = _env_with(torso_pos_p=torch.tensor([[0.05, 0.0, 0.4], [0.0, -0.1, 0.4]]))
+    expected = torch.tensor([math.exp(-200 * 0.0025), math.exp(-200 * 0.01)])
+    torch.testing.assert_close(R.torso_position_xy(env), expected)
+
+
+def test_action_rate_and_acceleration_use_the_last_three_actions():
+    env = _env_with(num=1)
+    env.actions.current[0, 0] = 0.3  # a leg joint
+    env.actions.previous[0, 0] = 0.1
+    env.actions.before_previous[0, 0] = 0.05
+    env.actions.current[0, 13] = 0.2  # neck yaw
+    assert R.leg_action_rate(env).item() == pytest.approx(-(0.2**2))
+    assert R.leg_action_acceleration(env).item() == pytest.approx(-((0.3 - 0.2 + 0.05) ** 2))
+    assert R.neck_action_rate(env).item() == pytest.approx(-(0.2**2))
+
+
+def test_contact_counts_feet_matching_the_reference():
+    env = _env_with(num=1, foot_contact=torch.tensor([[True, False]]))
+    assert R.contact(env).item() == 1.0
+
+
+def test_reward_manager_scales_by_dt_and_drops_zero_weights():
+    cfg = load_task(
+        "olaf_walk", ["rewards.survival.weight=2.0", "rewards.impact_reduction.weight=0"]
+    ).rewards
+    env = _env_with()
+    env.sim = SimpleNamespace(set_impact_dv_max=lambda v: None)
+    only = {k: v for k, v in cfg.items() if k in ("survival", "impact_reduction", "contact")}
+    m = RewardManager(only, env)
+    assert "impact_reduction" not in m.names
+    r = m.compute()
+    # survival 2.0 * 1 + contact 1.0 * 2 feet, times dt
+    torch.testing.assert_close(r, torch.full((2,), (2.0 + 2.0) * 0.02))
+
+
+def test_unknown_reward_term_fails_with_the_known_ones():
+    cfg = load_task("olaf_walk").rewards
+    from olaf.tasks import TermCfg
+
+    bad = {"torso_wobble": TermCfg(weight=1.0)}
+    with pytest.raises(ConfigError, match="unknown reward term 'torso_wobble'; known: .*survival"):
+        RewardManager(bad, _env_with())
+    assert "survival" in cfg

@@ -26,6 +26,7 @@ from olaf.managers.event import EventManager
 from olaf.managers.observation import ObservationManager
 from olaf.managers.reward import RewardManager
 from olaf.managers.termination import TerminationManager
+from olaf.profiling import StageTimer
 from olaf.reference import build_generator
 from olaf.reference import path_frame as pf
 from olaf.robot import Robot, load_robot
@@ -188,6 +189,7 @@ class OlafEnv:
         self.terminations = TerminationManager(cfg.terminations, self)
         self.rewards = RewardManager(cfg.rewards, self)
         self.extras: dict = {"log": {}}
+        self.timer = StageTimer(self.device, enabled=False)  # benchmarks switch it on
 
         all_ids = torch.arange(self.num_envs, device=dev)
         self.events.apply("startup", all_ids)
@@ -199,32 +201,44 @@ class OlafEnv:
     # The step.
 
     def step(self, action: torch.Tensor):
-        a = action.to(self.device).clamp(-self.cfg.actions.clip, self.cfg.actions.clip)
-        self.actions.push(a)
-        wrench = self.wrenches.total(self.dt)
-        self.sim.set_external_wrench(
-            self.wrenches.disturbance_bodies, wrench[..., :3], wrench[..., 3:]
-        )
-        self.privileged.torso_wrench = wrench[:, 0] / wrench.new_tensor([100, 100, 100, 10, 10, 10])
-        self.sim.step(self.q_default + self.action_scale * a)
-        self.episode_step += 1
+        timer = self.timer
+        with timer("actions"):
+            a = action.to(self.device).clamp(-self.cfg.actions.clip, self.cfg.actions.clip)
+            self.actions.push(a)
+            wrench = self.wrenches.total(self.dt)
+            self.sim.set_external_wrench(
+                self.wrenches.disturbance_bodies, wrench[..., :3], wrench[..., 3:]
+            )
+            self.privileged.torso_wrench = wrench[:, 0] / wrench.new_tensor(
+                [100, 100, 100, 10, 10, 10]
+            )
+        with timer("physics"):
+            self.sim.step(self.q_default + self.action_scale * a)
+            self.episode_step += 1
 
-        self._advance_phase_and_path_frame()
-        self.commands.step(self.dt)
-        self._read_state()
-        self.ref = self.reference(self.path_frame, self.commands.command, self.phase)
+        with timer("path_frame_commands"):
+            self._advance_phase_and_path_frame()
+            self.commands.step(self.dt)
+        with timer("state"):
+            self._read_state()
+        with timer("reference"):
+            self.ref = self.reference(self.path_frame, self.commands.command, self.phase)
 
-        terminated, truncated = self.terminations.compute()
-        reward = self.rewards.compute()
-        done = terminated | truncated
-        self.extras = {"log": {}, "time_outs": truncated}
-        reset_ids = done.nonzero().squeeze(-1)
-        if len(reset_ids):
-            self.extras["log"].update(self.rewards.reset(reset_ids, self.cfg.episode_length_s))
-            self.extras["log"].update(self.terminations.episode_log(reset_ids))
-            self._reset_worlds(reset_ids)
-        self.events.step(self.dt)
-        self.obs = self.observations.compute()
+        with timer("terminations_rewards"):
+            terminated, truncated = self.terminations.compute()
+            reward = self.rewards.compute()
+            done = terminated | truncated
+            self.extras = {"log": {}, "time_outs": truncated}
+        with timer("resets"):
+            reset_ids = done.nonzero().squeeze(-1)
+            if len(reset_ids):
+                self.extras["log"].update(self.rewards.reset(reset_ids, self.cfg.episode_length_s))
+                self.extras["log"].update(self.terminations.episode_log(reset_ids))
+                self._reset_worlds(reset_ids)
+        with timer("events"):
+            self.events.step(self.dt)
+        with timer("observations"):
+            self.obs = self.observations.compute()
         return self.obs, reward, terminated, truncated, self.extras
 
     def _advance_phase_and_path_frame(self) -> None:

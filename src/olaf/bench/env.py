@@ -1,0 +1,134 @@
+"""Environment-step throughput against the physics limit, with a profile by stage.
+
+    python -m olaf.bench.env                                   # CPU: 1, 16, 64 worlds
+    python -m olaf.bench.env --device cuda:0 --json runs/bench_env.json   # 1024, 4096, 8192
+
+For each task and world count: the bare captured ``mjw.step`` rate (12 substeps, as in
+``olaf.bench.physics``), the simulator step with the actuator pipeline, and the full
+``OlafEnv.step`` (references, managers, observations, rewards, resets) with random actions, then
+a second pass with the stage timer on (it synchronizes around stages, so its total is a little
+above the plain step). "env / physics limit" is env steps/s divided by bare physics steps/s / 12.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import torch
+
+CPU_WORLDS = (1, 16, 64)
+CUDA_WORLDS = (1024, 4096, 8192)
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def gpu_memory_used_gb(device: torch.device) -> float | None:
+    if device.type != "cuda":
+        return None
+    free, total = torch.cuda.mem_get_info(device)
+    return (total - free) / 2**30
+
+
+def bench_env(task: str, num_worlds: int, device: str, steps: int, warmup: int) -> dict:
+    from olaf.bench.physics import bench_worlds
+    from olaf.env import make_env
+
+    env = make_env(task, num_envs=num_worlds, device=device)
+    dev = env.device
+    physics = bench_worlds(
+        env.robot, num_worlds, device, steps=steps, warmup=warmup, use_graph=True
+    )
+
+    def run(n):
+        for _ in range(n):
+            env.step(0.3 * torch.randn(num_worlds, env.num_actions, device=dev))
+
+    run(warmup)
+    _sync(dev)
+    t0 = time.perf_counter()
+    run(steps)
+    _sync(dev)
+    env_s = time.perf_counter() - t0
+
+    env.timer.enabled = True
+    env.timer.reset()
+    run(steps)
+    env.timer.enabled = False
+    stages = env.timer.mean_ms()
+
+    env_rate = num_worlds * steps / env_s
+    limit = physics["bare_physics_steps_per_s"] / env.sim.decimation
+    return {
+        "task": task,
+        "num_worlds": num_worlds,
+        "steps": steps,
+        "bare_physics_steps_per_s": physics["bare_physics_steps_per_s"],
+        "sim_policy_steps_per_s": physics["full_policy_steps_per_s"],
+        "env_steps_per_s": env_rate,
+        "env_ms_per_step": 1e3 * env_s / steps,
+        "env_over_physics_limit": env_rate / limit,
+        "stages_ms": stages,
+        "gpu_memory_used_gb": gpu_memory_used_gb(dev),
+    }
+
+
+def print_table(rows: list[dict], device: str) -> None:
+    print(f"\nOlaf environment step on {device} (rates summed over worlds)")
+    head = (
+        f"{'task':>11} {'worlds':>7} {'bare phys/s':>13} {'sim steps/s':>12} {'env steps/s':>12} "
+        f"{'ms/step':>8} {'env/limit':>9}"
+    )
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(
+            f"{r['task']:>11} {r['num_worlds']:>7d} {r['bare_physics_steps_per_s']:>13,.0f} "
+            f"{r['sim_policy_steps_per_s']:>12,.0f} {r['env_steps_per_s']:>12,.0f} "
+            f"{r['env_ms_per_step']:>8.2f} {100 * r['env_over_physics_limit']:>8.1f}%"
+        )
+    for r in rows:
+        total = sum(r["stages_ms"].values())
+        print(f"\n  stages of {r['task']} at {r['num_worlds']} worlds (ms per step, profiled):")
+        for k, v in sorted(r["stages_ms"].items(), key=lambda kv: -kv[1]):
+            print(f"    {k:<22} {v:8.3f}  {100 * v / total:5.1f}%")
+
+
+def main(argv=None) -> list[dict]:
+    from olaf.sim import default_device
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--device", default=None, help="cpu or cuda:0 (default: cuda if present)")
+    ap.add_argument("--tasks", nargs="+", default=["olaf_stand", "olaf_walk"])
+    ap.add_argument("--worlds", type=int, nargs="+", default=None)
+    ap.add_argument("--steps", type=int, default=None, help="timed steps (CPU 10, CUDA 100)")
+    ap.add_argument("--warmup", type=int, default=3)
+    ap.add_argument("--json", type=Path, default=None)
+    args = ap.parse_args(argv)
+    device = args.device or default_device()
+    cuda = device.startswith("cuda")
+    worlds = args.worlds or (CUDA_WORLDS if cuda else CPU_WORLDS)
+    steps = args.steps or (100 if cuda else 10)
+    rows = []
+    for task in args.tasks:
+        for n in worlds:
+            print(f"[bench.env] {task}: {n} worlds, {steps} steps ...", flush=True)
+            rows.append(bench_env(task, n, device, steps, args.warmup))
+    name = torch.cuda.get_device_name(0) if cuda else platform.processor() or platform.machine()
+    print_table(rows, f"{device} ({name})")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        meta = {"device": device, "device_name": name, "torch": torch.__version__}
+        args.json.write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
+        print(f"wrote {args.json}")
+    return rows
+
+
+if __name__ == "__main__":
+    main()

@@ -251,7 +251,7 @@ def test_preview_control_settles_on_the_periodic_lipm_cycle(params, foot, comman
     # (it stops after nine cycles) is beyond the 1.6 s preview
     last = (t >= 5 * cycle.T) & (t < 6 * cycle.T)
     err = np.linalg.norm(com[last] - cycle.com_world(t[last])[:, :2], axis=1)
-    assert err.max() < 3e-3
+    assert err.max() < 1e-3  # measured: 0.1-0.2 mm
     assert np.linalg.norm(zmp[last] - cycle.zmp_reference(t[last]), axis=1).max() < 0.01
 
 

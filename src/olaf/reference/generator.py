@@ -236,7 +236,8 @@ def bench_generator(
 ) -> dict:
     """Time one evaluation of f for n worlds (random inputs over the full ranges).
 
-    Returns {"seconds": mean seconds per call, "n": n, "device": ...}; CUDA is synchronised."""
+    Returns {"seconds": median seconds per call, "min_seconds", "n", "kind", "device"}; CUDA
+    is synchronised around every call."""
     from olaf.robot import load_robot
 
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
@@ -256,12 +257,16 @@ def bench_generator(
     for _ in range(3):
         gen(frame, g, phase)
     sync()
-    t0 = time.perf_counter()
+    times = []
     for _ in range(repeats):
+        t0 = time.perf_counter()
         gen(frame, g, phase)
-    sync()
+        sync()
+        times.append(time.perf_counter() - t0)
+    times.sort()
     return {
-        "seconds": (time.perf_counter() - t0) / repeats,
+        "seconds": times[len(times) // 2],  # median: robust to a busy machine
+        "min_seconds": times[0],
         "n": n,
         "kind": kind,
         "device": str(device),

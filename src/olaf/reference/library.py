@@ -34,7 +34,6 @@ from olaf.reference.gait import (
     rot_x,
     rot_y,
     rot_z,
-    zmp_margins,
 )
 from olaf.reference.ik import WholeBodyIK
 from olaf.reference.params import ReferenceParams
@@ -251,7 +250,6 @@ def walk_stats(robot, qpos, qvel, contact, errs, cycle, ik, t, zmp, offset) -> d
         "com_err": float(errs[:, 2].max()),
         "zmp_margin": float(support_margins(cycle, t, zmp).min()),
         "zmp_margin_dense": float(zmp_margin_dense(cycle, offset).min()),
-        "zmp_margin_lipm": float(zmp_margins(cycle, 200).min()),
         "zmp_tracking": float(np.abs(zmp - cycle.zmp_reference(t)).max()),
         "foot_distance": float(metrics.foot_distance(robot, qpos).min()),
         "swing_clearance": metrics.swing_clearance(heights, contact),
@@ -554,10 +552,13 @@ def summary(lib: ReferenceLibrary) -> dict:
         "walk_ik_pos_err_mm": 1e3 * float(w["ik_pos_err"].max()),
         "walk_ik_rot_err_deg": float(np.degrees(w["ik_rot_err"].max())),
         "walk_zmp_margin_mm": 1e3 * float(w["zmp_margin"].min()),
+        "walk_zmp_margin_dense_mm": 1e3 * float(w["zmp_margin_dense"].min()),
+        "walk_zmp_tracking_mm": 1e3 * float(w["zmp_tracking"].max()),
         "walk_foot_distance_mm": 1e3 * float(w["foot_distance"].min()),
         "walk_swing_clearance_mm": 1e3 * float(w["swing_clearance"].min()),
         "walk_stance_slip_mm": 1e3 * float(w["stance_slip"].max()),
         "walk_joint_limit_margin_rad": float(w["joint_limit_margin"].min()),
+        "walk_max_joint_vel_rad_s": float(w["max_joint_vel"].max()),
         "stand_ik_pos_err_mm": 1e3 * float(s["ik_pos_err"].max()),
         "stand_ik_rot_err_deg": float(np.degrees(s["ik_rot_err"].max())),
         "stand_com_margin_mm": 1e3 * float(s["com_margin"].min()),

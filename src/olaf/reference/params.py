@@ -17,7 +17,7 @@ REFERENCE_YAML = ROBOTS_DIR / "olaf" / "reference.yaml"
 
 # Bump when the generator's algorithm changes in a way the parameters do not capture: the cache key
 # includes it, so old caches are rebuilt.
-GENERATOR_VERSION = "5"
+GENERATOR_VERSION = "6"
 
 
 @dataclass

@@ -217,3 +217,54 @@ def test_unknown_reward_term_fails_with_the_known_ones():
     with pytest.raises(ConfigError, match="unknown reward term 'torso_wobble'; known: .*survival"):
         RewardManager(bad, _env_with())
     assert "survival" in cfg
+
+
+def _one(env, name, **params):
+    return getattr(R, name)(env, **params)[0].item()
+
+
+def test_every_table_II_term_against_a_hand_computed_value():
+    """One constructed state with a known error in each quantity; each term's value by hand."""
+    env = _env_with(num=1)
+    s, ref = env.state, env.ref
+    s.torso_lin_vel_p[0] = torch.tensor([0.1, -0.2, 0.05])
+    s.torso_ang_vel_p[0] = torch.tensor([0.3, 0.0, -0.4])
+    s.q[0, 2], s.q[0, 13] = 0.1, -0.2  # left hip pitch, neck yaw
+    s.qd[0, 3], s.qd[0, 12] = 1.0, 0.5  # left knee, neck pitch
+    ref.joint_vel[0, 3] = 0.5
+    s.qdd[0, 0] = 100.0
+    s.torque_sq[0, :] = 2.0
+    s.foot_foot_contact[0] = True
+    s.foot_dvz_sq_clipped[0] = torch.tensor([0.25, 0.04])
+    expected = {
+        "linear_velocity_xy": math.exp(-8.0 * (0.01 + 0.04)),
+        "linear_velocity_z": math.exp(-8.0 * 0.0025),
+        "angular_velocity_xy": math.exp(-2.0 * 0.09),
+        "angular_velocity_z": math.exp(-2.0 * 0.16),
+        "leg_joint_position": -0.01,
+        "neck_joint_position": -0.04,
+        "leg_joint_velocity": -0.25,
+        "neck_joint_velocity": -0.25,
+        "joint_acceleration": -1.0e4,
+        "joint_torques": -30.0,
+        "foot_foot_collision": -1.0,
+        "impact_reduction": -0.29,
+        "survival": 1.0,
+    }
+    for name, value in expected.items():
+        assert _one(env, name) == pytest.approx(value, rel=1e-5), name
+
+
+def test_neck_temperature_term_reads_the_neck_only_and_the_clipped_rate():
+    env = _env_with(num=1)
+    env.state.temperature_clipped[0, :12] = 85.0  # hot legs: not the neck's business
+    env.state.temperature_rate_clipped[0, :12] = 5.0
+    env.state.temperature_clipped[0, 12] = 84.0  # neck pitch above T_max, not cooling
+    assert _one(env, "neck_temperature") == pytest.approx(-0.312 * 4.0, rel=1e-5)
+
+
+def test_joint_limits_term_covers_every_backbone_joint():
+    env = _env_with(num=1)
+    env.state.q[0, 5] = 0.95  # ankle roll 0.05 past the upper margin (limits +-1 here)
+    env.state.q[0, 14] = -0.95  # neck roll 0.05 past the lower margin
+    assert _one(env, "joint_limits", margin=0.1, gamma=20.0) == pytest.approx(-2.0, rel=1e-4)

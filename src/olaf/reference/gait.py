@@ -451,15 +451,3 @@ def foot_geometry(robot) -> FootGeometry:
         stance_width=float(np.linalg.norm(sp[0, :2] - sp[1, :2])),
         site_height=float(sp[:, 2].mean()),
     )
-
-
-def zmp_margins(cycle: WalkCycle, n: int = 400, tol: float = 1e-4) -> np.ndarray:
-    """Margin (m) of the cart-table ZMP of the CoM trajectory to the support polygon of the feet
-    (hull of the touching contact spheres) at n times over one cycle; positive inside."""
-    from olaf.reference.support import contact_points, support_margin
-
-    t = np.arange(n) * cycle.T / n
-    zmp = cycle.zmp_world(t)
-    spheres = np.concatenate([cycle.sphere_centres(s, t) for s in (LEFT, RIGHT)], 1)
-    r = cycle.foot.radius
-    return np.array([support_margin(zmp[i], contact_points(spheres[i], r, tol)) for i in range(n)])

@@ -8,8 +8,8 @@ commands:
     neck_pitch: [-0.7, 0.4]      # -0.7: looking up, the thermal experiment's pose
     neck_yaw: [-1.0, 1.0]
     neck_roll: [-0.3, 0.3]
-    torso_roll: [-0.15, 0.15]
-    torso_pitch: [-0.2, 0.3]
-    torso_yaw: [-0.4, 0.4]
-    torso_height: [0.34, 0.41]
+    torso_roll: [-0.12, 0.12]    # the reference library's grid (robots/olaf/reference.yaml):
+    torso_pitch: [-0.2, 0.25]    # what the asymmetric legs reach with margin to their limits
+    torso_yaw: [-0.35, 0.35]
+    torso_height: [0.33, 0.40]
   resample_s: [2.0, 6.0]

@@ -204,3 +204,17 @@ def test_pd_holds_stand_for_3s_on_mujoco_warp_cpu_with_2_worlds(robot):
             worst = np.maximum(worst, np.abs(qpos[:, 2].numpy() - z0))
     assert np.all(worst < 0.02), worst
     assert np.all(np.isfinite(qpos.numpy()))
+
+
+def test_foot_sphere_names_say_where_they_sit(robot):
+    """heel behind toe, inner sphere nearer the robot's midline, on both (turned) feet."""
+    d = _stand_data(robot)
+    m = robot.model
+    for side in ("left", "right"):
+        pos = {
+            n: d.geom_xpos[m.geom(f"{side}_{n}").id]
+            for n in ("heel_in", "heel_out", "toe_in", "toe_out")
+        }
+        assert pos["heel_in"][0] < pos["toe_in"][0] and pos["heel_out"][0] < pos["toe_out"][0]
+        assert abs(pos["heel_in"][1]) < abs(pos["heel_out"][1])
+        assert abs(pos["toe_in"][1]) < abs(pos["toe_out"][1])

@@ -141,13 +141,13 @@
                 <geom name="right_ankle_link" class="mech" type="sphere" size="0.018" mass="0.1"/>
                 <body name="right_foot">
                   <joint name="right_ankle_roll" class="leg" axis="1 0 0" range="-0.4 0.4"/>
-                  <!-- The foot faces forward: geoms at mirrored x in this turned frame. -->
+                  <!-- The foot faces forward: geoms at mirrored x and y in this turned frame. -->
                   <geom name="right_foot_ball" type="ellipsoid" size="0.07 0.052 0.038" pos="0 0 -0.03"
                         material="snow" mass="0.25"/>
-                  <geom name="right_heel_in" class="foot_sphere" pos="0.045 0.025 -0.037"/>
-                  <geom name="right_heel_out" class="foot_sphere" pos="0.045 -0.025 -0.037"/>
-                  <geom name="right_toe_in" class="foot_sphere" pos="-0.045 0.025 -0.037"/>
-                  <geom name="right_toe_out" class="foot_sphere" pos="-0.045 -0.025 -0.037"/>
+                  <geom name="right_heel_in" class="foot_sphere" pos="0.045 -0.025 -0.037"/>
+                  <geom name="right_heel_out" class="foot_sphere" pos="0.045 0.025 -0.037"/>
+                  <geom name="right_toe_in" class="foot_sphere" pos="-0.045 -0.025 -0.037"/>
+                  <geom name="right_toe_out" class="foot_sphere" pos="-0.045 0.025 -0.037"/>
                   <site name="right_foot" pos="0 0 -0.062" quat="0 0 0 1" size="0.01"/>
                 </body>
               </body>

@@ -29,8 +29,12 @@ def test_observation_groups_have_the_papers_state(env):
 def test_200_random_steps_without_nan_with_resets_and_separate_time_outs(env):
     torch.manual_seed(0)
     saw_time_out = saw_failure = saw_log = False
+    # Half the worlds hold the default pose (they stand until the 1 s time-out), half get
+    # unit-variance random actions (they fall).
+    gain = torch.tensor([0.0, 0.0, 1.0, 1.0])[:, None]
     for _ in range(200):
-        obs, rew, terminated, truncated, extras = env.step(torch.randn(NUM, env.num_actions))
+        action = gain * torch.randn(NUM, env.num_actions)
+        obs, rew, terminated, truncated, extras = env.step(action)
         assert torch.isfinite(obs["policy"]).all() and torch.isfinite(obs["critic"]).all()
         assert torch.isfinite(rew).all()
         assert not torch.any(terminated & truncated)
@@ -38,8 +42,8 @@ def test_200_random_steps_without_nan_with_resets_and_separate_time_outs(env):
         saw_time_out |= bool(truncated.any())
         saw_failure |= bool(terminated.any())
         saw_log |= any(k.startswith("Episode_Reward/") for k in extras["log"])
-    assert saw_time_out  # 1 s episodes: every world timed out at least once
-    assert saw_failure  # unit-variance random actions knock Olaf over
+    assert saw_time_out  # 1 s episodes
+    assert saw_failure  # random actions knock Olaf over
     assert saw_log  # per-term episode sums are reported when worlds reset
 
 

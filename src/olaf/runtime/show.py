@@ -188,7 +188,7 @@ class FourBar:
     def _coupler_sq(self) -> float:
         return self.coupler**2
 
-    def actuator_warm(self, phi: float, theta_guess: float, tol: float = 1e-11):
+    def actuator_warm(self, phi: float, theta_guess: float, tol: float = 1e-9):
         """actuator() by Newton from a nearby solution (the runtime's 600 Hz path), with the
         slopes (dr/dtheta, dr/dphi) there; falls back to the scan when Newton does not converge."""
         th = float(theta_guess)
@@ -341,7 +341,7 @@ class SphericalFiveBar:
 
         return dot(v, w2) - cos_gamma, dot(v_s, w2), dot(v_p, w2), dot(v, w2_a)
 
-    def actuator_warm(self, s: float, p: float, a2_guess: float, tol: float = 1e-11):
+    def actuator_warm(self, s: float, p: float, a2_guess: float, tol: float = 1e-9):
         """a2 by Newton from a nearby solution (the runtime's 600 Hz path), with the slopes
         (dc/ds, dc/dp, dc/da2) there; falls back to the scan when Newton does not converge."""
         a2 = float(a2_guess)
@@ -616,6 +616,35 @@ REPORTED_FIT_ERROR = {"arm_2": 0.037, "eye_pitch": 0.0095, "eyelid": 0.0050}
 # The mechanisms together: exact actuator state (what the servos' encoders read) and Jacobian.
 
 
+@dataclass
+class MechanismJacobian:
+    """J = d a / d q of the show functions: diagonal (each actuator's own joint) plus, per arm,
+    d a2 / d swing (actuator 2 moves when the yoke swings). Stored sparse: it is applied twice
+    per physics substep."""
+
+    diag: np.ndarray  # (10,)
+    arm_swing: np.ndarray  # (2,) d a2 / d swing, left and right
+    rows: tuple[int, int] = (ARM["left"][1], ARM["right"][1])  # the a2 rows
+    cols: tuple[int, int] = (ARM["left"][0], ARM["right"][0])  # the swing columns
+
+    def apply(self, v: np.ndarray) -> np.ndarray:
+        """J v (joint rates -> actuator rates)."""
+        out = self.diag * v
+        out[list(self.rows)] += self.arm_swing * v[list(self.cols)]
+        return out
+
+    def apply_transpose(self, tau: np.ndarray) -> np.ndarray:
+        """J^T tau (actuator torques -> joint torques, by virtual work)."""
+        out = self.diag * tau
+        out[list(self.cols)] += self.arm_swing * tau[list(self.rows)]
+        return out
+
+    def dense(self) -> np.ndarray:
+        J = np.diag(self.diag)
+        J[list(self.rows), list(self.cols)] = self.arm_swing
+        return J
+
+
 class ShowMechanisms:
     """Actuator angles, rates and d a / d q of the 10 show functions from the functional joint
     state, by closing each loop (Newton warm-started from the previous call: 600 Hz)."""
@@ -633,21 +662,23 @@ class ShowMechanisms:
         self._eye[1] = EYELID_LINKAGE.actuator(q[[EYELID]])[0]
 
     def state(self, q: np.ndarray, qd: np.ndarray):
-        """(a, a_dot, J): actuator angles (10,), rates (10,), J = d a / d q (10, 10)."""
+        """(a, a_dot, J): actuator angles (10,), rates (10,), J = d a / d q (MechanismJacobian)."""
         q = np.asarray(q, dtype=float)
         a = q.copy()
-        J = np.eye(len(SHOW_JOINTS))
+        diag = np.ones(len(SHOW_JOINTS))
+        swing = np.zeros(2)
         for i, (si, pi) in enumerate(ARM.values()):
             s, p = float(q[si]), float(q[pi])
             a2, cs, cp, ca = ARM_LINKAGE.actuator_warm(s, p, self._arm_a2[i])
             self._arm_a2[i] = a[pi] = a2
-            J[pi, si], J[pi, pi] = -cs / ca, -cp / ca
+            swing[i], diag[pi] = -cs / ca, -cp / ca
         for k, (idx, link) in enumerate(((EYE_PITCH, EYE_PITCH_LINKAGE), (EYELID, EYELID_LINKAGE))):
             phi = float(q[idx])
             th, dt, dp = link.actuator_warm(phi, self._eye[k])
             self._eye[k] = a[idx] = th
-            J[idx, idx] = -dp / dt
-        return a, J @ np.asarray(qd, dtype=float), J
+            diag[idx] = -dp / dt
+        J = MechanismJacobian(diag, swing)
+        return a, J.apply(np.asarray(qd, dtype=float)), J
 
 
 def forward_kinematics(a: np.ndarray) -> np.ndarray:
@@ -810,7 +841,7 @@ class ShowController:
             tau[JAW] += float(self.feedforward.torque(a_target[JAW]))
         tau = np.clip(tau, -g.tau_max, g.tau_max)
         self.actuator_pos, self.actuator_torque = a, tau
-        data.ctrl[self.ctrl_adr] = J.T @ tau
+        data.ctrl[self.ctrl_adr] = J.apply_transpose(tau)
         if self.costume is not None:
             data.qfrc_applied[self.jaw_dof] = float(self.costume.torque(q[JAW]))
 

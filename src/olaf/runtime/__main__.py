@@ -1,0 +1,101 @@
+"""``python -m olaf.runtime [POLICY ...] [--show NAME|FILE] [--rerun OUT.rrd]``: run a show.
+
+POLICY: exported policy files (``policy.onnx`` or TorchScript ``policy.pt`` from olaf.rl.export,
+or a directory holding them); the task in each file's metadata says whether it stands or walks.
+A kind without a file runs on the PD-on-reference stand-in, which only holds Olaf up standing
+(add ``--harness`` to exercise walking shows with it: torso springs, as on a gantry).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from olaf.runtime.joystick import IdleSource, ShowScript
+from olaf.runtime.policy import Policy, PolicyError
+
+
+def _policy_files(paths: list[str]) -> list[Path]:
+    out = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            found = sorted(p.glob("*.onnx")) or sorted(p.glob("*.pt"))
+            if not found:
+                raise PolicyError(f"{p}: no policy.onnx or policy.pt inside")
+            out += found
+        else:
+            out.append(p)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m olaf.runtime", description=__doc__.split("\n")[0])
+    ap.add_argument("policies", nargs="*", help="exported policy files or folders")
+    ap.add_argument(
+        "--show",
+        default="demo",
+        help="show name (robots/olaf/animations/shows) or file; 'idle': stand only",
+    )
+    ap.add_argument("--duration", type=float, default=None, help="s (default: the show's)")
+    ap.add_argument("--rerun", default=None, metavar="OUT.rrd", help="write a rerun recording")
+    ap.add_argument("--spawn", action="store_true", help="open the rerun viewer")
+    ap.add_argument("--realtime", action="store_true", help="pace the loop to the wall clock")
+    ap.add_argument("--harness", action="store_true", help="torso springs (stand-in walking only)")
+    ap.add_argument("--no-costume", action="store_true", help="no costume torque on the jaw")
+    ap.add_argument("--no-feedforward", action="store_true", help="jaw PD without tau_ff")
+    args = ap.parse_args(argv)
+
+    from olaf.runtime.loop import Runtime, RuntimeOptions
+
+    try:
+        policies = {}
+        for f in _policy_files(args.policies):
+            p = Policy.load(f)
+            if p.kind in policies:
+                raise PolicyError(f"{f}: a second {p.kind} policy")
+            policies[p.kind] = p
+        source = (
+            IdleSource(
+                duration=args.duration or 10.0,
+                background=["breathing", "eye_idle", "arm_idle", "neck_idle"],
+            )
+            if args.show == "idle"
+            else ShowScript.load(args.show)
+        )
+        options = RuntimeOptions(
+            realtime=args.realtime,
+            harness=args.harness,
+            costume=not args.no_costume,
+            jaw_feedforward=not args.no_feedforward,
+        )
+        rt = Runtime(policies, source=source, options=options)
+    except (PolicyError, ValueError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    for kind in rt.stand_ins:
+        print(
+            f"note: no {kind} policy given: the PD-on-reference stand-in drives it "
+            "(not a learned policy; it does not balance a walk)",
+            file=sys.stderr,
+        )
+    print(f"show {source.name!r}: {len(rt.library)} clips, background {rt.engine.background}")
+    s = rt.run(args.duration)
+    for e in s.events:
+        print(f"  {e.time:7.2f} s  {e.type:16s} {e.name} {e.detail}".rstrip())
+    print(
+        f"ran {s.sim_seconds:.2f} s of show in {s.wall_seconds:.2f} s wall: real-time factor "
+        f"{s.real_time_factor:.2f}; switches {len(s.switches)}; "
+        f"{'FELL' if s.fell else 'no fall'}{'; harness on' if args.harness else ''}"
+    )
+    if args.rerun or args.spawn:
+        from olaf.runtime.rerun_log import write_rerun
+
+        write_rerun(rt, args.rerun, spawn=args.spawn)
+        if args.rerun:
+            print(f"rerun recording: {args.rerun}")
+    return 1 if s.fell else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -15,6 +15,7 @@ it is not balanced and does not last long.
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -149,7 +150,9 @@ class TorchScriptPolicy(Policy):
 
         files = {METADATA_FILE: ""}
         try:
-            self.module = torch.jit.load(str(path), map_location="cpu", _extra_files=files)
+            with warnings.catch_warnings():  # torch.jit is deprecated but what the export writes
+                warnings.simplefilter("ignore", DeprecationWarning)
+                self.module = torch.jit.load(str(path), map_location="cpu", _extra_files=files)
         except RuntimeError as e:
             raise PolicyError(f"{path}: not a TorchScript file ({str(e).splitlines()[0]})") from e
         self.module.eval()

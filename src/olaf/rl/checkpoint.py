@@ -1,0 +1,169 @@
+"""Checkpoints: atomic writes, metadata, and loading with one-line errors.
+
+A checkpoint is rsl-rl's dict (actor and critic state with their normalizers, optimizer,
+``iter``) whose ``infos`` entry says what it was trained on: the task name, the resolved task
+and train configs, the observation layout and its hash, and the code revision. Loading checks
+the file, the task and the layout before any weights are touched.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import subprocess
+from pathlib import Path
+
+import torch
+
+from olaf.paths import REPO_ROOT
+
+CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
+FORMAT = "olaf-rl-checkpoint-1"
+
+
+class CheckpointError(ValueError):
+    """A missing, unreadable or incompatible checkpoint (one line)."""
+
+
+def obs_layout(env) -> dict[str, list[list]]:
+    """{group: [[term, size], ...]}: what each observation entry means, in order."""
+    return {
+        g: [[name, int(n)] for name, n in terms] for g, terms in env.observations.layout.items()
+    }
+
+
+def layout_hash(layout: dict, num_actions: int) -> str:
+    text = json.dumps({"obs": layout, "num_actions": int(num_actions)}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def code_revision() -> str:
+    """``git describe``-like: commit, plus ``-dirty`` when tracked files differ from it."""
+    try:
+        run = dict(cwd=REPO_ROOT, capture_output=True, text=True, timeout=10)
+        head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], **run)
+        if head.returncode != 0:
+            return "unknown"
+        dirty = subprocess.run(["git", "diff", "--quiet", "HEAD", "--"], **run).returncode != 0
+        return head.stdout.strip() + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def checkpoint_infos(env, task_cfg, train_cfg) -> dict:
+    """What a checkpoint says about itself (all plain data, JSON-serializable)."""
+    from olaf.config import to_dict
+
+    robot = env.robot
+    params = robot.actuator_params("backbone")
+    layout = obs_layout(env)
+    return {
+        "format": FORMAT,
+        "task": task_cfg.name,
+        "kind": task_cfg.kind,
+        "config": {"task": to_dict(task_cfg), "train": to_dict(train_cfg)},
+        "obs_layout": layout,
+        "layout_hash": layout_hash(layout, env.num_actions),
+        "num_actions": int(env.num_actions),
+        "code_revision": code_revision(),
+        "robot": {
+            "dt": float(env.dt),
+            "joint_names": list(robot.groups["backbone"]),
+            "default_joint_pos": env.q_default.tolist(),
+            "action_scale": env.action_scale.tolist(),
+            "kp": [float(x) for x in params["kp"]],
+            "kd": [float(x) for x in params["kd"]],
+            "tau_max": [float(x) for x in params["tau_max"]],
+            "command_names": list(env.commands.names),
+        },
+    }
+
+
+def save_atomic(obj, path: str | Path) -> Path:
+    """torch.save to a temporary file, then rename: a crash never leaves half a checkpoint."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def newest_checkpoint(run_dir: Path) -> Path | None:
+    found = [
+        (int(m.group(1)), p) for p in run_dir.glob("model_*.pt") if (m := CHECKPOINT.search(p.name))
+    ]
+    return max(found)[1] if found else None
+
+
+def resolve_checkpoint(path: str | Path) -> Path:
+    """A checkpoint file, or a run directory (its newest ``model_<n>.pt``)."""
+    p = Path(path).expanduser()
+    if p.is_dir():
+        ckpt = newest_checkpoint(p)
+        if ckpt is None:
+            raise CheckpointError(f"no checkpoint (model_<n>.pt) in run directory {p}")
+        return ckpt
+    if not p.exists():
+        raise CheckpointError(f"checkpoint not found: {p}")
+    return p
+
+
+def run_dir_of(ckpt: Path) -> Path:
+    return ckpt.resolve().parent
+
+
+def load_checkpoint(path: str | Path, map_location="cpu") -> tuple[Path, dict]:
+    """(file, checkpoint dict); a corrupt or foreign file is a CheckpointError."""
+    ckpt = resolve_checkpoint(path)
+    try:
+        data = torch.load(ckpt, map_location=map_location, weights_only=False)
+    except Exception as e:  # torch raises many kinds (zip, pickle, EOF) for a damaged file
+        reason = " ".join(str(e).split())[:120] or type(e).__name__
+        raise CheckpointError(
+            f"cannot read checkpoint {ckpt} (corrupt or not a torch file): {reason}"
+        ) from None
+    infos = data.get("infos") if isinstance(data, dict) else None
+    if (
+        not isinstance(infos, dict)
+        or infos.get("format") != FORMAT
+        or "actor_state_dict" not in data
+    ):
+        raise CheckpointError(
+            f"{ckpt} is not an Olaf RL checkpoint (no actor state or Olaf metadata)"
+        )
+    return ckpt, data
+
+
+def check_compatible(ckpt: Path, data: dict, task: str, layout: dict, num_actions: int) -> None:
+    """The checkpoint must come from the same task and observation/action layout."""
+    infos = data["infos"]
+    if infos["task"] != task:
+        raise CheckpointError(
+            f"{ckpt.name} was trained on task '{infos['task']}', not '{task}' "
+            "(drop task= or pick a checkpoint of that task)"
+        )
+    if infos["layout_hash"] != layout_hash(layout, num_actions):
+        raise CheckpointError(
+            f"{ckpt.name} has a different observation layout: "
+            f"{layout_diff(infos['obs_layout'], layout)}"
+        )
+
+
+def layout_diff(old: dict, new: dict) -> str:
+    """The first difference between two layouts, in words."""
+    for group in sorted(set(old) | set(new)):
+        a, b = old.get(group), new.get(group)
+        if a is None or b is None:
+            return f"group '{group}' only in the {'environment' if a is None else 'checkpoint'}"
+        for i in range(max(len(a), len(b))):
+            ta = tuple(a[i]) if i < len(a) else None
+            tb = tuple(b[i]) if i < len(b) else None
+            if ta != tb:
+                return f"{group} entry {i}: checkpoint {fmt(ta)}, environment {fmt(tb)}"
+    return "same terms, different action size"
+
+
+def fmt(term) -> str:
+    return "nothing" if term is None else f"{term[0]}[{term[1]}]"

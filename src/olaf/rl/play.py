@@ -1,0 +1,328 @@
+"""``python play.py <checkpoint or run dir> [key=value ...] [options]``: watch a policy.
+
+Runs the trained actor (deterministic: the Gaussian's mean) in a few worlds of the task it was
+trained on, with the control input g_t either swept over its range (one dimension after the
+other: nominal -> high -> low -> nominal) or drawn at random as in training; logs the robot,
+its reference ghost and time series to rerun; exports the policy (ONNX + TorchScript) next to
+the checkpoint. ``key=value`` arguments override the task config stored in the checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")  # rsl-rl imports GitPython
+
+import numpy as np
+import torch
+
+from olaf.config import ConfigError, apply_overrides, from_dict, parse_cli, parse_override
+from olaf.rl.checkpoint import (
+    CheckpointError,
+    check_compatible,
+    load_checkpoint,
+    obs_layout,
+    run_dir_of,
+)
+
+
+def parse_args(argv: list[str]):
+    positional, overrides = parse_cli(argv)
+    p = argparse.ArgumentParser(prog="play.py", description=__doc__.splitlines()[0])
+    p.add_argument("checkpoint", help="model_<n>.pt, or a run directory (its newest checkpoint)")
+    p.add_argument("--worlds", type=int, default=4, help="worlds to simulate (default 4)")
+    p.add_argument(
+        "--seconds", type=float, default=None, help="duration (default: one full sweep, or 20 s)"
+    )
+    p.add_argument(
+        "--commands", choices=("sweep", "random"), default="sweep", help="control input g_t"
+    )
+    p.add_argument("--sweep-seconds", type=float, default=4.0, help="seconds per swept dimension")
+    p.add_argument(
+        "--out", default=None, help="rerun file (default <run dir>/play_<checkpoint>.rrd)"
+    )
+    p.add_argument(
+        "--spawn",
+        action="store_true",
+        help="open the rerun viewer (and still write --out if given)",
+    )
+    p.add_argument("--no-rerun", action="store_true", help="no rerun logging")
+    p.add_argument("--no-export", action="store_true", help="do not export ONNX / TorchScript")
+    p.add_argument("--export-only", action="store_true", help="export, then stop (no simulation)")
+    p.add_argument(
+        "--device", default="cpu", help="simulation device (default cpu; 'auto' for the GPU)"
+    )
+    return p.parse_args(positional), overrides
+
+
+def nominal_command(low: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
+    """Zero where the range contains it (stand still, look ahead), else the range's middle."""
+    return torch.where((low <= 0) & (high >= 0), torch.zeros_like(low), 0.5 * (low + high))
+
+
+def sweep_command(
+    low: torch.Tensor, high: torch.Tensor, t: float, seconds_per_dim: float
+) -> torch.Tensor:
+    """g(t): one dimension at a time, nominal -> high -> low -> nominal, the others nominal."""
+    g = nominal_command(low, high)
+    k = int(t // seconds_per_dim) % len(low)
+    s = (t % seconds_per_dim) / seconds_per_dim  # progress through dimension k, [0, 1)
+    n, lo, hi = g[k], low[k], high[k]
+    if s < 0.25:
+        v = n + (hi - n) * (s / 0.25)
+    elif s < 0.75:
+        v = hi + (lo - hi) * ((s - 0.25) / 0.5)
+    else:
+        v = lo + (n - lo) * ((s - 0.75) / 0.25)
+    g[k] = v
+    return g
+
+
+def task_config(data: dict, overrides: list[str]):
+    """The trained task config with play's overrides (``task=`` must name the trained task)."""
+    from olaf.tasks import TaskCfg
+
+    infos, task_ov = data["infos"], []
+    for item in overrides:
+        key, value = parse_override(item)
+        if key == "task":
+            if value != infos["task"]:
+                raise CheckpointError(
+                    f"checkpoint was trained on task '{infos['task']}', not '{value}'"
+                )
+        else:
+            task_ov.append(item)
+    try:
+        cfg = from_dict(TaskCfg, infos["config"]["task"])
+    except ConfigError as e:
+        raise ConfigError(
+            f"task config stored in the checkpoint does not fit this code: {e}"
+        ) from None
+    return apply_overrides(cfg, task_ov)
+
+
+def load_actor(data: dict, obs, num_actions: int):
+    from olaf.rl.export import make_actor
+    from olaf.train_cfg import TrainCfg
+
+    train_cfg = from_dict(TrainCfg, data["infos"]["config"]["train"])
+    actor = make_actor(obs, train_cfg, num_actions)
+    actor.load_state_dict(data["actor_state_dict"])
+    return actor.eval()
+
+
+def main(argv: list[str]) -> int:
+    args, overrides = parse_args(argv)
+    ckpt, data = load_checkpoint(args.checkpoint)
+    cfg = task_config(data, overrides)
+    run_dir = run_dir_of(ckpt)
+    device = args.device
+    if device == "auto":
+        device = "cuda:0" if torch.cuda.is_available() else "cpu"
+    cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, device=device))
+
+    import warp as wp
+    from tensordict import TensorDict
+
+    if not os.environ.get("OLAF_WARP_VERBOSE"):
+        wp.config.log_level = wp.LOG_WARNING
+    from olaf.env import OlafEnv
+
+    env = OlafEnv(cfg, num_envs=args.worlds, device=device)
+    check_compatible(ckpt, data, cfg.name, obs_layout(env), env.num_actions)
+    obs_td = lambda obs: TensorDict(dict(obs), batch_size=[env.num_envs], device=env.device)  # noqa: E731
+    actor = load_actor(data, obs_td(env.obs), env.num_actions).to(env.device)
+    print(
+        f"[{cfg.name}] {ckpt} (after {int(data['iter']) + 1} iterations), "
+        f"{env.num_envs} worlds on {device}"
+    )
+
+    if not args.no_export or args.export_only:
+        export_and_check(actor.cpu(), data["infos"], run_dir / "exported", env.obs["policy"].cpu())
+        actor.to(env.device)
+    if args.export_only:
+        return 0
+
+    low, high = env.commands.low, env.commands.high
+    n_dims = len(env.commands.names)
+    seconds = args.seconds
+    if seconds is None:
+        seconds = n_dims * args.sweep_seconds if args.commands == "sweep" else 20.0
+    steps = int(round(seconds / env.dt))
+
+    log = None
+    if not args.no_rerun:
+        out = None
+        if args.out is not None or not args.spawn:
+            out = Path(args.out) if args.out else run_dir / f"play_{ckpt.stem}.rrd"
+        log = PlayLog(env, out, spawn=args.spawn)
+
+    stats = PlayStats(env.num_envs, env.device)
+    t0 = time.time()
+    with torch.inference_mode():
+        obs = env.obs
+        for step in range(steps):
+            t = step * env.dt
+            if args.commands == "sweep":
+                g = sweep_command(low, high, t, args.sweep_seconds)
+                env.commands.set(
+                    torch.arange(env.num_envs, device=env.device), g.expand(env.num_envs, -1)
+                )
+            actions = actor(obs_td(obs))
+            obs, reward, terminated, truncated, _ = env.step(actions)
+            stats.add(env, reward, terminated)
+            if log is not None:
+                log.step(step + 1, (step + 1) * env.dt, env, reward)
+    wall = time.time() - t0
+    if log is not None:
+        log.close()
+        if log.path is not None:
+            print(f"[{cfg.name}] rerun recording {log.path} (view: rerun {log.path})")
+    print(f"[{cfg.name}] {seconds:.1f} s simulated in {wall:.1f} s: {stats.summary()}")
+    return 0
+
+
+class PlayStats:
+    """Mean tracking error, hottest neck actuator, falls, mean reward per step."""
+
+    def __init__(self, n: int, device):
+        self.track_sum = torch.zeros((), device=device)
+        self.reward_sum = torch.zeros((), device=device)
+        self.falls = torch.zeros((), dtype=torch.long, device=device)
+        self.neck_max = torch.full((), -math.inf, device=device)
+        self.steps = 0
+
+    def add(self, env, reward, terminated) -> None:
+        neck = env.state.temperature[:, env.index.neck]
+        self.track_sum += env.tracking_error().mean()
+        self.reward_sum += reward.mean()
+        self.falls += terminated.sum()
+        self.neck_max = torch.maximum(self.neck_max, neck.max())
+        self.steps += 1
+
+    def summary(self) -> str:
+        n = max(self.steps, 1)
+        return (
+            f"tracking error {math.degrees(float(self.track_sum) / n):.2f} deg, "
+            f"neck max {float(self.neck_max):.1f} C, falls {int(self.falls)}, "
+            f"reward/step {float(self.reward_sum) / n:.3f}"
+        )
+
+
+class PlayLog:
+    """What play sends to rerun (see olaf.viz for the entity paths), a block of steps at a time."""
+
+    SPACING_M = 1.5  # worlds overlap in the simulator; draw them side by side
+    BLOCK_STEPS = 250  # 5 s per block: the viewer (--spawn) follows closely, files stay small
+
+    def __init__(self, env, path, spawn: bool):
+        from olaf.viz import GHOST_RGBA, ReferenceKinematics, RerunLog
+
+        self.path = path
+        self.viz = RerunLog(env.robot.model, path=path, spawn=spawn)
+        self.kin = ReferenceKinematics(env.robot.model)
+        joints = env.robot.groups["backbone"]
+        for i in range(env.num_envs):
+            root = f"world/env_{i}"
+            self.viz.set_offset(root, [0.0, self.SPACING_M * i, 0.0])
+            self.viz.log_robot_model(f"{root}/robot")
+            self.viz.log_robot_model(f"{root}/reference", rgba=GHOST_RGBA)
+            self.viz.series_names(f"env_{i}/temperature", joints)
+            self.viz.series_names(f"env_{i}/foot_vz", ["left", "right"])
+            self.viz.series_names(f"env_{i}/tracking_error/joints", joints)
+            self.viz.series_names(f"env_{i}/command", env.commands.names)
+            self.viz.series_names(f"env_{i}/reward/terms", env.rewards.names)
+        self.n, self.T_max = env.num_envs, env.cfg.thermal.T_max
+        self.rows: list[dict] = []
+
+    def step(self, step: int, t: float, env, reward) -> None:
+        """Record one step (host copies of a few worlds); send when a block is full."""
+        views = env.sim.views
+        ref_qpos, _ = env.reference_to_state(env.ref, env.path_frame)
+        gx, gq = self.kin(ref_qpos.cpu().numpy().astype(np.float64))
+        host = lambda t: t.detach().cpu().numpy().copy()  # noqa: E731  (a copy: views change)
+        self.rows.append(
+            {
+                "step": step,
+                "t": t,
+                "xpos": host(views.xpos),
+                "xquat": host(views.xquat),
+                "ref_xpos": gx,
+                "ref_xquat": gq,
+                "temperature": host(env.state.temperature),
+                "foot_vz": host(env.sim.accum.foot_vz),
+                "err": np.degrees(host((env.state.q - env.ref.joint_pos).abs())),
+                "command": host(env.commands.command),
+                "reward": host(reward),
+                "terms": host(env.rewards.last_terms),
+            }
+        )
+        if len(self.rows) >= self.BLOCK_STEPS:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self.rows:
+            return
+        col = {k: np.stack([r[k] for r in self.rows]) for k in self.rows[0]}  # (T, ...) each
+        self.rows = []
+        bodies, scalars = {}, {}
+        for i in range(self.n):
+            bodies[f"world/env_{i}/robot"] = (col["xpos"][:, i], col["xquat"][:, i])
+            bodies[f"world/env_{i}/reference"] = (col["ref_xpos"][:, i], col["ref_xquat"][:, i])
+            e = f"env_{i}"
+            scalars[f"{e}/temperature"] = col["temperature"][:, i]
+            scalars[f"{e}/temperature/T_max"] = np.full(len(col["t"]), self.T_max)
+            scalars[f"{e}/foot_vz"] = col["foot_vz"][:, i]
+            scalars[f"{e}/tracking_error/joints"] = col["err"][:, i]
+            scalars[f"{e}/tracking_error/mean"] = col["err"][:, i].mean(axis=1)
+            scalars[f"{e}/command"] = col["command"][:, i]
+            scalars[f"{e}/reward/total"] = col["reward"][:, i]
+            scalars[f"{e}/reward/terms"] = col["terms"][:, i]
+        self.viz.send(col["step"], col["t"], bodies, scalars)
+
+    def close(self) -> None:
+        self.flush()
+        self.viz.close()
+
+
+def export_and_check(actor, infos: dict, out_dir: Path, obs: torch.Tensor) -> None:
+    """Export, then run both files on ``obs`` and compare with the torch actor."""
+    from olaf.rl.export import export_policy, read_torchscript
+
+    files = export_policy(actor, infos, out_dir)
+    with torch.no_grad():
+        expected = _actor_mean(actor, obs)
+        scripted, _ = read_torchscript(files["torchscript"])
+        ts_err = float((scripted(obs)[0] - expected).abs().max())
+    msg = f"exported {files['onnx']} and {files['torchscript'].name}"
+    msg += f" (TorchScript max |diff| {ts_err:.1e}"
+    try:
+        import onnxruntime as ort
+
+        sess = ort.InferenceSession(str(files["onnx"]), providers=["CPUExecutionProvider"])
+        onnx_out = sess.run(["actions"], {"obs": obs.numpy()})[0]
+        msg += f", ONNX {float(np.abs(onnx_out - expected.numpy()).max()):.1e})"
+    except ImportError:
+        msg += "; onnxruntime not installed, ONNX not checked)"
+    print(msg)
+
+
+def _actor_mean(actor, obs: torch.Tensor) -> torch.Tensor:
+    """The torch actor's deterministic action for a raw policy observation batch."""
+    from tensordict import TensorDict
+
+    return actor(TensorDict({"policy": obs}, batch_size=[obs.shape[0]]))
+
+
+def cli(argv: list[str] | None = None) -> int:
+    try:
+        return main(sys.argv[1:] if argv is None else argv)
+    except (ConfigError, CheckpointError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2

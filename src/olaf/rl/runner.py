@@ -1,0 +1,272 @@
+"""rsl-rl's OnPolicyRunner set up for Olaf: checkpoints, console, Ctrl-C, multi-GPU on CPU too.
+
+What changes against the stock runner, and why:
+- checkpoints are written atomically (temporary file + rename), carry the Olaf metadata, and
+  are named after the iterations done (``model_3.pt`` after three iterations);
+- one compact console line per iteration; rsl-rl's full block goes to ``train.log`` in the run;
+- Ctrl-C (or SIGTERM) finishes the running iteration, saves and returns; a second one aborts;
+- distributed runs may use the CPU and gloo (rsl-rl hardcodes NCCL on ``cuda:<local rank>``),
+  which is how the multi-GPU code path is tested without GPUs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime
+import io
+import math
+import os
+import signal
+import statistics
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+import torch.distributed as dist
+from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils.logger import Logger
+
+from olaf.rl.checkpoint import save_atomic
+from olaf.train_cfg import TrainCfg, rsl_rl_dict
+
+
+class StopTraining(Exception):
+    """Raised at the end of an iteration after Ctrl-C / SIGTERM (all ranks at the same one)."""
+
+
+@dataclass
+class Dist:
+    """This process's place in a torchrun job (world_size 1: a plain run)."""
+
+    rank: int = 0
+    local_rank: int = 0
+    world_size: int = 1
+
+    @property
+    def is_main(self) -> bool:
+        return self.rank == 0
+
+
+def resolve_device(device: str) -> str:
+    if device == "auto":
+        return "cuda:0" if torch.cuda.is_available() else "cpu"
+    return device
+
+
+def init_distributed(device: str) -> tuple[Dist, str]:
+    """Join the torchrun job if there is one: NCCL on ``cuda:<local rank>``, gloo on the CPU."""
+    d = Dist(
+        int(os.getenv("RANK", "0")),
+        int(os.getenv("LOCAL_RANK", "0")),
+        int(os.getenv("WORLD_SIZE", "1")),
+    )
+    device = resolve_device(device)
+    if d.world_size == 1:
+        return d, device
+    if device.startswith("cuda"):
+        device = f"cuda:{d.local_rank}"
+        torch.cuda.set_device(d.local_rank)
+        backend = "nccl"
+    else:
+        backend = "gloo"
+    if not dist.is_initialized():
+        dist.init_process_group(backend=backend, rank=d.rank, world_size=d.world_size)
+    return d, device
+
+
+class OlafLogger(Logger):
+    """rsl-rl's tensorboard logging, with its console block moved to a file and a short line."""
+
+    stop_requested = False
+
+    def __init__(self, *args, log_file: Path | None = None, task: str = "", **kwargs):
+        super().__init__(*args, **kwargs)
+        self.log_file = log_file
+        self.task = task
+
+    def _to_file(self, text: str) -> None:
+        if self.log_file is not None and text:
+            with open(self.log_file, "a") as f:
+                f.write(text)
+
+    def init_logging_writer(self) -> None:
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            super().init_logging_writer()
+        self._to_file(buf.getvalue())
+
+    def log(
+        self, it, start_it, total_it, collect_time, learn_time, loss_dict, stats_dict, **kw
+    ) -> None:
+        if self.writer is not None:
+            track = _mean_of(self.ep_extras, "Metrics/tracking_error_deg")
+            neck = _mean_of(self.ep_extras, "Temperature/neck_max")
+            buf = io.StringIO()
+            with contextlib.redirect_stdout(buf):
+                super().log(
+                    it, start_it, total_it, collect_time, learn_time, loss_dict, stats_dict, **kw
+                )
+            self._to_file(buf.getvalue())
+            steps = self.cfg["num_steps_per_env"] * self.num_envs * self.gpu_world_size
+            rewards = self.step_buffers.get("Training/mean_reward")
+            done = it + 1 - start_it
+            print(
+                progress_line(
+                    task=self.task,
+                    it=it + 1,
+                    total=total_it,
+                    steps_per_s=steps / max(collect_time + learn_time, 1e-9),
+                    mean_return=statistics.mean(rewards) if rewards else math.nan,
+                    mean_length=statistics.mean(self.length_buffer)
+                    if self.length_buffer
+                    else math.nan,
+                    tracking_deg=track,
+                    neck_max=neck,
+                    lr=stats_dict.get("Optimizer/learning_rate", math.nan),
+                    eta_s=self.tot_time / done * (total_it - it - 1),
+                ),
+                flush=True,
+            )
+        if self._stop_everywhere():
+            raise StopTraining(it)
+
+    def _stop_everywhere(self) -> bool:
+        """Ctrl-C on any rank stops all ranks after the same iteration (collectives stay paired)."""
+        stop = OlafLogger.stop_requested
+        if not dist.is_initialized():
+            return stop
+        flag = torch.tensor([1.0 if stop else 0.0], device=self.device)
+        dist.all_reduce(flag, op=dist.ReduceOp.MAX)
+        return bool(flag.item() > 0)
+
+
+def _mean_of(extras: list[dict], key: str) -> float:
+    vals = [float(e[key]) for e in extras if key in e]
+    return sum(vals) / len(vals) if vals else math.nan
+
+
+def progress_line(
+    *, task, it, total, steps_per_s, mean_return, mean_length, tracking_deg, neck_max, lr, eta_s
+):
+    """One line per iteration: what a person watching a run wants to see."""
+
+    def num(x, spec):
+        return "-" if x != x else format(x, spec)  # NaN: no episode finished yet
+
+    eta = datetime.timedelta(seconds=int(eta_s)) if eta_s == eta_s else "-"
+    return (
+        f"[{task}] it {it}/{total} | {steps_per_s:,.0f} steps/s | return {num(mean_return, '.2f')}"
+        f" | ep len {num(mean_length, '.0f')} | track err {num(tracking_deg, '.2f')} deg"
+        f" | neck max {num(neck_max, '.1f')} C | lr {lr:.1e} | ETA {eta}"
+    )
+
+
+class OlafRunner(OnPolicyRunner):
+    def __init__(self, env, cfg: TrainCfg, log_dir: Path | None, device: str, infos: dict):
+        self.infos = infos
+        self.log_path = Path(log_dir) if log_dir is not None else None
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):  # rsl-rl prints its models and obs groups
+            super().__init__(
+                env, rsl_rl_dict(cfg), log_dir=str(log_dir) if log_dir else None, device=device
+            )
+        log_file = self.log_path / "train.log" if self.log_path is not None else None
+        self.logger = OlafLogger(
+            log_dir=str(log_dir) if log_dir else None,
+            cfg=self.cfg,
+            env_cfg=self.env.cfg,
+            num_envs=self.env.num_envs,
+            is_distributed=self.is_distributed,
+            gpu_world_size=self.gpu_world_size,
+            gpu_global_rank=self.gpu_global_rank,
+            device=self.device,
+            log_file=log_file,
+            task=infos.get("task", ""),
+        )
+        self.logger._to_file(buf.getvalue())
+        from olaf.paths import REPO_ROOT
+
+        # The run keeps the diff of the code it ran (rsl-rl's own install is no repository of ours).
+        self.logger.git_status_repos = [str(REPO_ROOT)]
+
+    # rsl-rl calls _configure_multi_gpu from its __init__; same result, but CPU/gloo allowed and
+    # the process group may already exist (train.py joins it early to know its rank).
+    def _configure_multi_gpu(self) -> None:
+        self.gpu_world_size = int(os.getenv("WORLD_SIZE", "1"))
+        self.is_distributed = self.gpu_world_size > 1
+        self.gpu_local_rank = int(os.getenv("LOCAL_RANK", "0"))
+        self.gpu_global_rank = int(os.getenv("RANK", "0"))
+        if not self.is_distributed:
+            self.gpu_local_rank = self.gpu_global_rank = 0
+            self.cfg["multi_gpu"] = None
+            return
+        self.cfg["multi_gpu"] = {
+            "global_rank": self.gpu_global_rank,
+            "local_rank": self.gpu_local_rank,
+            "world_size": self.gpu_world_size,
+        }
+        init_distributed(self.device)
+
+    def save(self, path: str | None = None, infos: dict | None = None) -> Path | None:
+        """Write ``model_<iterations done>.pt`` atomically (rank 0 only; ``path`` is ignored)."""
+        if self.log_path is None or self.current_learning_iteration is None:
+            return None
+        data = self.alg.save()
+        data["iter"] = self.current_learning_iteration  # rsl-rl's 0-based index of the last one
+        data["infos"] = {**self.infos, **(infos or {})}
+        out = self.log_path / f"model_{self.current_learning_iteration + 1}.pt"
+        return save_atomic(data, out)
+
+    def load_state(self, data: dict) -> None:
+        """Resume from a loaded checkpoint dict: weights, normalizers, optimizer, iteration."""
+        self.alg.load(data, None, strict=True)
+        self.current_learning_iteration = int(data["iter"])
+
+    def ranks_agree(self) -> bool:
+        """Multi-process runs: every rank holds the same actor weights (gradients were averaged)."""
+        if not dist.is_initialized():
+            return True
+        flat = torch.cat([p.detach().reshape(-1) for p in self.alg.get_policy().parameters()])
+        mine = torch.stack([flat.double().sum(), flat.double().square().sum()])
+        allv = [torch.zeros_like(mine) for _ in range(dist.get_world_size())]
+        dist.all_gather(allv, mine)
+        return all(torch.allclose(v, allv[0], rtol=1e-9, atol=0.0) for v in allv)
+
+    @property
+    def iterations_done(self) -> int:
+        return 0 if self.current_learning_iteration is None else self.current_learning_iteration + 1
+
+    def train(self, total_iterations: int, init_at_random_ep_len: bool = True) -> str:
+        """Run until ``total_iterations`` are done; returns 'done' or 'stopped' (Ctrl-C)."""
+        remaining = total_iterations - self.iterations_done
+        if remaining <= 0:
+            return "done"
+        OlafLogger.stop_requested = False
+        previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+        def request_stop(signum, frame):
+            if OlafLogger.stop_requested:  # second Ctrl-C: abort now, nothing saved
+                raise KeyboardInterrupt
+            OlafLogger.stop_requested = True
+            if self.gpu_global_rank == 0:
+                print(
+                    f"\n{signal.Signals(signum).name}: finishing this iteration, then saving "
+                    "(press Ctrl-C again to abort without saving)",
+                    flush=True,
+                )
+
+        for s in previous:
+            signal.signal(s, request_stop)
+        try:
+            self.learn(
+                remaining, init_at_random_ep_len=init_at_random_ep_len and self.iterations_done == 0
+            )
+            return "done"
+        except StopTraining:
+            self.save()
+            return "stopped"
+        finally:
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+            if self.logger.writer is not None:
+                self.logger.writer.close()

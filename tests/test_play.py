@@ -1,0 +1,149 @@
+"""play.py: runs a trained policy, logs the robot, its reference ghost and the paper's time
+series to a rerun file, exports the policy; refuses checkpoints that do not fit."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+REPO = Path(__file__).resolve().parents[1]
+SMALL = ["sim.num_envs_cpu=4", "seed=0"]
+
+
+def run(script: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, str(REPO / script), *args]
+    return subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout)
+
+
+def trained_run(tmp_path_factory, task: str) -> Path:
+    """The session's 2-iteration run of ``task`` (shared with test_train.py, test_export.py)."""
+    root = tmp_path_factory.getbasetemp() / "olaf_rl_runs"
+    marker = root / f"{task}.run"
+    if not marker.exists():
+        out = run("train.py", f"task={task}", "runner.max_iterations=2", f"log_root={root}", *SMALL)
+        assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
+        (run_dir,) = (root / task).iterdir()
+        marker.write_text(f"{run_dir}\n{out.stdout}")
+    return Path(marker.read_text().split("\n", 1)[0])
+
+
+def rrd_columns(path: Path) -> dict[str, dict[str, list]]:
+    """{entity path: {column: values over time}} of the temporal data in a rerun file."""
+    from rerun.chunk import RrdReader
+
+    out: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+    for chunk in RrdReader(str(path)).store().stream().to_chunks():
+        if chunk.is_static:
+            out[chunk.entity_path]  # noqa: B018  (present, no temporal rows)
+            continue
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            out[chunk.entity_path][name].extend(batch.column(name).to_pylist())
+    return out
+
+
+def test_sweep_visits_each_dimension_over_its_range():
+    from olaf.rl.play import nominal_command, sweep_command
+
+    low, high = torch.tensor([-0.5, -0.2, 0.3]), torch.tensor([0.3, 0.4, 0.6])
+    nominal = nominal_command(low, high)
+    assert nominal.tolist() == pytest.approx([0.0, 0.0, 0.45])  # zero if inside, else middle
+    t = np.arange(0, 3 * 4.0, 0.02)
+    g = torch.stack([sweep_command(low, high, float(x), 4.0) for x in t])
+    for k in range(3):
+        mine = (t // 4.0) == k
+        assert g[mine, k].max() == pytest.approx(float(high[k]), abs=0.02)
+        assert g[mine, k].min() == pytest.approx(float(low[k]), abs=0.02)
+        others = [j for j in range(3) if j != k]
+        assert torch.equal(g[mine][:, others], nominal[others].expand(int(mine.sum()), -1))
+    assert ((g >= low - 1e-6) & (g <= high + 1e-6)).all()
+
+
+def test_play_logs_robot_ghost_and_time_series(tmp_path_factory, tmp_path):
+    run_dir = trained_run(tmp_path_factory, "olaf_walk")
+    out_file = tmp_path / "walk.rrd"
+    out = run(
+        "play.py", str(run_dir / "model_2.pt"), "--worlds", "2", "--seconds", "1",
+        "--sweep-seconds", "0.5", "--out", str(out_file),
+    )  # fmt: skip
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
+    assert "tracking error" in out.stdout and "falls" in out.stdout
+
+    cols = rrd_columns(out_file)
+    steps = 50  # 1 s at 50 Hz
+    for i in range(2):
+        for body in ("torso", "head", "left_foot", "right_foot"):
+            for who in ("robot", "reference"):
+                assert len(cols[f"/world/env_{i}/{who}/{body}"]["Transform3D:translation"]) == steps
+        # geoms of the model, drawn under their bodies (the feet are spheres, the torso not)
+        assert f"/world/env_{i}/robot/left_foot/ellipsoids" in cols
+        assert any(p.startswith(f"/world/env_{i}/reference/torso/") for p in cols)
+        series = {
+            "temperature": 15, "foot_vz": 2, "tracking_error/joints": 15,
+            "tracking_error/mean": 1, "command": 6, "reward/total": 1,
+        }  # fmt: skip
+        for name, width in series.items():
+            values = cols[f"/env_{i}/{name}"]["Scalars:scalars"]
+            assert len(values) == steps and all(len(v) == width for v in values), name
+        assert f"/env_{i}/reward/terms" in cols
+
+    # The ghost is the reference, not the robot: the torsos part ways under a 2-iteration policy.
+    robot = np.array(cols["/world/env_0/robot/torso"]["Transform3D:translation"])
+    ghost = np.array(cols["/world/env_0/reference/torso"]["Transform3D:translation"])
+    assert np.abs(robot - ghost).max() > 1e-3
+    # Temperatures are the actuators' (deg C, near ambient to hot), not normalized observations.
+    temps = np.array(cols["/env_0/temperature"]["Scalars:scalars"])
+    assert 15.0 < temps.min() and temps.max() < 150.0
+    # The sweep moved the first command dimension (neck pitch) over its range and back.
+    cmd = np.array(cols["/env_0/command"]["Scalars:scalars"])
+    lo, hi = -0.5, 0.3  # envs/olaf_walk.yaml: commands.ranges.neck_pitch
+    assert cmd[:, 0].max() == pytest.approx(hi, abs=0.03) and cmd[:, 0].min() == pytest.approx(
+        lo, abs=0.03
+    )
+
+    # play exports the policy next to the checkpoint and checks it against torch.
+    assert "exported" in out.stdout and "ONNX" in out.stdout
+    assert {p.name for p in (run_dir / "exported").iterdir()} == {
+        "policy.onnx",
+        "policy.pt",
+        "policy.json",
+    }
+
+
+def assert_one_line_error(out: subprocess.CompletedProcess, *needles: str) -> None:
+    assert out.returncode == 2, (out.returncode, out.stdout[-1500:], out.stderr[-3000:])
+    assert "Traceback" not in out.stderr, out.stderr[-3000:]
+    line = out.stderr.strip().splitlines()[-1]
+    assert line.startswith("error: ")
+    for n in needles:
+        assert n in line, (n, line)
+
+
+def test_play_refuses_missing_other_task_and_changed_layout(tmp_path_factory, tmp_path):
+    assert_one_line_error(run("play.py", str(tmp_path / "missing.pt")), "checkpoint not found")
+    stand = trained_run(tmp_path_factory, "olaf_stand")
+    assert_one_line_error(
+        run("play.py", str(stand), "task=olaf_walk"), "trained on task 'olaf_stand'"
+    )
+
+    # A checkpoint made when the policy saw one term fewer (say, older code) does not play.
+    from olaf.rl.checkpoint import layout_hash
+
+    data = torch.load(stand / "model_2.pt", map_location="cpu", weights_only=False)
+    infos = data["infos"]
+    infos["obs_layout"]["policy"] = [
+        t for t in infos["obs_layout"]["policy"] if t[0] != "neck_temperature"
+    ]
+    infos["layout_hash"] = layout_hash(infos["obs_layout"], infos["num_actions"])
+    old = tmp_path / "model_2.pt"
+    torch.save(data, old)
+    out = run("play.py", str(old), "--worlds", "1", "--no-rerun", "--no-export")
+    assert_one_line_error(
+        out, "different observation layout", "checkpoint", "environment neck_temperature[3]"
+    )

@@ -1,0 +1,242 @@
+"""train.py: PPO runs end to end on the CPU, writes a run directory, resumes, stops on Ctrl-C,
+trains with two processes over gloo, and answers bad input with one line.
+
+Each run is a subprocess, as a user runs it. The two short training runs are shared with
+test_play.py and test_export.py through the session's base temp directory.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+SMALL = ["sim.num_envs_cpu=4", "seed=0"]  # 4 worlds; the paper's 3 x 512 networks
+
+
+def run(script: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, str(REPO / script), *args]
+    return subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout)
+
+
+def trained_run(tmp_path_factory, task: str) -> Path:
+    """A 2-iteration run of ``task`` (made once per test session)."""
+    root = tmp_path_factory.getbasetemp() / "olaf_rl_runs"
+    marker = root / f"{task}.run"
+    if not marker.exists():
+        out = run("train.py", f"task={task}", "runner.max_iterations=2", f"log_root={root}", *SMALL)
+        assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
+        (run_dir,) = (root / task).iterdir()
+        marker.write_text(f"{run_dir}\n{out.stdout}")
+    run_dir, stdout = marker.read_text().split("\n", 1)
+    return Path(run_dir), stdout
+
+
+def assert_one_line_error(out: subprocess.CompletedProcess, *needles: str) -> str:
+    """Non-zero exit, no traceback, the last stderr line is the message and has the needles."""
+    assert out.returncode == 2, (out.returncode, out.stdout[-1500:], out.stderr[-3000:])
+    assert "Traceback" not in out.stderr, out.stderr[-3000:]
+    line = out.stderr.strip().splitlines()[-1]
+    assert line.startswith("error: "), out.stderr
+    for n in needles:
+        assert n in line, (n, line)
+    return line
+
+
+def tb_tags(run_dir: Path) -> set[str]:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags = set()
+    for f in run_dir.glob("events.out.tfevents.*"):
+        acc = EventAccumulator(str(f))
+        acc.Reload()
+        tags |= set(acc.Tags()["scalars"])
+    return tags
+
+
+def load(path: Path) -> dict:
+    return torch.load(path, map_location="cpu", weights_only=False)
+
+
+@pytest.mark.parametrize("task", ["olaf_walk", "olaf_stand"])
+def test_two_iterations_make_a_complete_run_directory(tmp_path_factory, task):
+    run_dir, stdout = trained_run(tmp_path_factory, task)
+    assert run_dir.parent.name == task
+
+    # The resolved config of both halves, as run.
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    assert cfg["task"]["name"] == task and cfg["train"]["task"] == task
+    assert cfg["train"]["runner"]["max_iterations"] == 2 and cfg["train"]["device"] == "cpu"
+    assert cfg["train"]["actor"]["hidden_dims"] == [512, 512, 512]
+    assert cfg["train"]["ppo"]["entropy_coef"] == 0.0 and cfg["train"]["ppo"]["desired_kl"] == 0.01
+
+    # Checkpoints: at the interval (after the first iteration) and at the end; none half-written.
+    assert sorted(p.name for p in run_dir.glob("model_*")) == ["model_1.pt", "model_2.pt"]
+    data = load(run_dir / "model_2.pt")
+    assert data["iter"] == 1 and data["infos"]["task"] == task
+    assert data["infos"]["obs_layout"]["policy"][0][0] == "torso_position_path"
+    assert len(data["infos"]["code_revision"]) >= 7
+
+    # Console: one compact line per iteration.
+    for it in (1, 2):
+        line = next(ln for ln in stdout.splitlines() if f"] it {it}/2 " in ln)
+        for field in ("steps/s", "return", "ep len", "track err", "deg", "neck max", "ETA"):
+            assert field in line, line
+
+    # Tensorboard: rsl-rl's curves, the per-term episode rewards and terminations, ours.
+    tags = tb_tags(run_dir)
+    assert {"Loss/value", "Training/mean_reward", "Performance/steps_per_second"} <= tags
+    assert {"Metrics/tracking_error_deg", "Temperature/neck_pitch", "Temperature/neck_max"} <= tags
+    assert any(t.startswith("Episode_Reward/") for t in tags), sorted(tags)
+    assert any(t.startswith("Episode_Termination/") for t in tags), sorted(tags)
+
+
+def test_ctrl_c_saves_and_resume_continues_iteration_optimizer_normalizer(tmp_path):
+    # Ctrl-C after the first iteration: the running one finishes, is saved, exit status 0.
+    cmd = [sys.executable, str(REPO / "train.py"), "task=olaf_walk", f"log_root={tmp_path}", *SMALL]
+    proc = subprocess.Popen(
+        cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+    lines, deadline = [], time.time() + 240
+    try:
+        for line in proc.stdout:
+            lines.append(line)
+            if "] it 1/" in line:
+                proc.send_signal(signal.SIGINT)
+                break
+            assert time.time() < deadline, "".join(lines)
+        rest, _ = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    text = "".join(lines) + rest
+    assert proc.returncode == 0, text[-3000:]
+    assert "no GPU: small CPU defaults" in text  # no runner.max_iterations given on a CPU
+    assert "SIGINT: finishing this iteration" in text, text
+    n = int(re.search(r"stopped after iteration (\d+)/50", text).group(1))  # 1 or 2: a race
+    (run_dir,) = (tmp_path / "olaf_walk").iterdir()
+    assert f"checkpoint {run_dir / f'model_{n}.pt'}" in text and not list(run_dir.glob("*.tmp"))
+
+    # Resume from the run directory (its newest checkpoint) for one more iteration.
+    out = run("train.py", f"resume={run_dir}", f"runner.max_iterations={n + 1}")
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert f"after iteration {n}" in out.stdout and f"] it {n + 1}/{n + 1} " in out.stdout
+    assert "] it 1/" not in out.stdout or n == 0  # nothing ran again
+    before, after = load(run_dir / f"model_{n}.pt"), load(run_dir / f"model_{n + 1}.pt")
+    assert (before["iter"], after["iter"]) == (n - 1, n)
+    # The normalizer went on counting (a fresh one would hold one iteration: 4 worlds x 24 steps).
+    key = "obs_normalizer.count"
+    assert int(after["actor_state_dict"][key]) == int(before["actor_state_dict"][key]) + 4 * 24
+    # Adam's step counters went on too: 5 epochs x 4 mini-batches more.
+    steps = lambda d: int(next(iter(d["optimizer_state_dict"]["state"].values()))["step"])  # noqa: E731
+    assert steps(after) == steps(before) + 5 * 4
+    # The learning rate the adaptive schedule had reached is where the resumed run started.
+    assert before["optimizer_state_dict"]["param_groups"][0]["lr"] > 0
+
+    # No more iterations to do than done: a message, nothing trained.
+    again = run(
+        "train.py", f"resume={run_dir / f'model_{n + 1}.pt'}", f"runner.max_iterations={n + 1}"
+    )
+    assert again.returncode == 0 and "nothing to do" in again.stdout
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_two_processes_over_gloo_train_one_policy(tmp_path):
+    """The torchrun path of multi-GPU training, on the CPU: own worlds and seed per rank,
+    averaged gradients (same weights everywhere), only rank 0 writes."""
+    cmd = [
+        sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2",
+        f"--master_port={free_port()}", str(REPO / "train.py"), "task=olaf_walk",
+        "runner.max_iterations=2", f"log_root={tmp_path}", "actor.hidden_dims=[64,64]",
+        "critic.hidden_dims=[64,64]", *SMALL,
+    ]  # fmt: skip
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=300, env=env)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert "2 processes x 4 worlds on cpu" in out.stdout
+    assert "all 2 ranks hold the same policy weights" in out.stdout
+    assert out.stdout.count("] it 2/2 ") == 1  # rank 0 prints, rank 1 does not
+    (run_dir,) = (tmp_path / "olaf_walk").iterdir()
+    assert (run_dir / "model_2.pt").exists()
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    assert cfg["task"]["sim"]["seed"] == 0  # rank 0's worlds; rank 1 used seed + 1
+
+
+# ---------------------------------------------------------------------------------------------
+# Errors: one line each, exit status 2. None of these builds an environment unless it must.
+
+
+def test_unknown_task_lists_the_tasks():
+    out = run("train.py", "task=olaf_run")
+    assert_one_line_error(out, "unknown task 'olaf_run'", "olaf_stand, olaf_walk")
+
+
+def test_unknown_key_suggests_the_closest():
+    out = run("train.py", "task=olaf_walk", "rewards.impact_reduktion.weight=0")
+    assert_one_line_error(out, "unknown key", "did you mean: impact_reduction")
+
+
+def test_wrong_type_names_key_and_type():
+    assert_one_line_error(run("train.py", "sim.num_envs=many"), "'sim.num_envs' expects int")
+
+
+@pytest.mark.parametrize(
+    "override, needle",
+    [
+        ("ppo.learnin_rate=1e-4", "unknown key 'ppo.learnin_rate' (did you mean: learning_rate?)"),
+        ("sed=3", "unknown key 'sed' (did you mean: seed?)"),  # neither a train nor a task key
+        ("ppo.gamma=high", "'ppo.gamma' expects float"),
+        ("runner.max_iterations=1.5", "'runner.max_iterations' expects int"),
+        ("model.pt", "unexpected argument 'model.pt'"),
+    ],
+)
+def test_more_config_errors_in_process(override, needle, capsys):
+    from olaf.rl.train import cli
+
+    assert cli(["task=olaf_walk", override]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and needle in err[0], err
+
+
+def test_missing_checkpoint(tmp_path, capsys):
+    assert_one_line_error(run("train.py", f"resume={tmp_path / 'nope.pt'}"), "checkpoint not found")
+    from olaf.rl.train import cli
+
+    assert cli([f"resume={tmp_path}"]) == 2  # a directory without checkpoints
+    assert "no checkpoint (model_<n>.pt) in run directory" in capsys.readouterr().err
+
+
+def test_corrupt_checkpoint(tmp_path_factory, tmp_path, capsys):
+    src, _ = trained_run(tmp_path_factory, "olaf_walk")
+    truncated = tmp_path / "model_2.pt"
+    blob = (src / "model_2.pt").read_bytes()
+    truncated.write_bytes(blob[: len(blob) // 2])  # a copy cut short
+    assert_one_line_error(
+        run("train.py", f"resume={truncated}"), "cannot read checkpoint", "corrupt"
+    )
+    foreign = tmp_path / "other.pt"
+    torch.save({"weights": torch.zeros(3)}, foreign)  # a torch file, not ours
+    from olaf.rl.train import cli
+
+    assert cli([f"resume={foreign}"]) == 2
+    assert "not an Olaf RL checkpoint" in capsys.readouterr().err
+
+
+def test_checkpoint_of_the_other_task(tmp_path_factory):
+    stand, _ = trained_run(tmp_path_factory, "olaf_stand")
+    out = run("train.py", "task=olaf_walk", f"resume={stand}")
+    assert_one_line_error(out, "trained on task 'olaf_stand', not 'olaf_walk'")

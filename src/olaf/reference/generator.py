@@ -15,7 +15,7 @@ import torch
 from olaf.reference import path_frame as pf
 from olaf.reference.library import STAND_FIELDS, WALK_FIELDS, ReferenceLibrary, load_library
 from olaf.reference.params import ReferenceParams
-from olaf.reference.rotations import quat_normalize
+from olaf.rotations import quat_normalize
 
 NECK = slice(0, 3)  # g_t starts with the neck targets (pitch, yaw, roll) for both policies
 

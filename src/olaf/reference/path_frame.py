@@ -11,7 +11,7 @@ from __future__ import annotations
 import torch
 
 from olaf.reference.params import PathFrameParams
-from olaf.reference.rotations import (
+from olaf.rotations import (
     quat_conj,
     quat_from_yaw,
     quat_mul,

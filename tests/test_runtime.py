@@ -437,6 +437,21 @@ def test_switches_are_continuous(short_show):
             )
 
 
+def test_a_tick_outputs_g_show_targets_and_events(runtime):
+    runtime.reset()
+    runtime.engine.trigger("hello", 0.0)
+    outs = [runtime.tick() for _ in range(10)]
+    assert all(o.mode == "stand" and o.command.shape == (7,) for o in outs)
+    assert all(o.show_targets.shape == o.show_actuator_targets.shape == (10,) for o in outs)
+    audio = [e for o in outs for e in o.events if e.type == "audio"]
+    assert len(audio) == 1 and audio[0].time == pytest.approx(0.15)
+    # the fitted maps turn functional targets into servo targets (eye pitch is geared 1.3:1)
+    o = outs[-1]
+    assert o.show_actuator_targets[8] == pytest.approx(
+        1.3025 * o.show_targets[8] + 0.0033, abs=1e-3
+    )
+
+
 def test_run_with_a_torchscript_policy(tmp_path, robot, stand_layout):
     """An exported-format stand policy file drives standing (zero-action net: the default pose
     under PD, which stands), its observation has the layout the file declares."""

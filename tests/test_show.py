@@ -107,6 +107,7 @@ def test_mechanism_jacobian_matches_finite_differences(region):
     q = np.array([0.4, 0.6, -0.7, 0.1, 0.2, 0.05, 0.3, -0.3, 0.2, 0.7])
     mech.reset(q)
     a, _, J = mech.state(q, np.zeros(10))
+    J = J.dense()
     eps = 1e-6
     for j in range(10):
         dq = np.zeros(10)
@@ -162,6 +163,16 @@ def test_pd_in_actuator_space_reaches_functional_targets(bench_ctrl, maps, regio
     exact = show.forward_kinematics(maps.to_actuator(target))
     np.testing.assert_allclose(q[-1], exact, atol=2e-3)
     assert np.abs(q[-1] - target).max() < REPORTED_FIT_ERROR["arm_2"]
+
+
+def test_sparse_jacobian_is_its_dense_matrix():
+    mech = ShowMechanisms()
+    q = np.array([0.4, 0.6, -0.7, 0.1, 0.2, 0.05, 0.3, -0.3, 0.2, 0.7])
+    mech.reset(q)
+    v = np.arange(1.0, 11.0)
+    _, a_dot, J = mech.state(q, v)
+    np.testing.assert_allclose(a_dot, J.dense() @ v)
+    np.testing.assert_allclose(J.apply_transpose(v), J.dense().T @ v)
 
 
 def test_show_controller_refuses_position_servos(robot, maps):

@@ -12,20 +12,28 @@
 ``python -m olaf.runtime [POLICY ...] [--show NAME] [--rerun OUT.rrd]`` runs a show.
 """
 
-from olaf.runtime.animation import AnimationEngine, Clip, JoystickMapping, JoystickState
-from olaf.runtime.joystick import IdleSource, ShowCommand, ShowScript
-from olaf.runtime.policy import Policy, PolicyError, PolicyMetadata, ReferenceStandIn
+# Lazy: ``python -m olaf.runtime.show`` must not find its module imported by the package.
+_EXPORTS = {
+    "AnimationEngine": "animation",
+    "Clip": "animation",
+    "JoystickMapping": "animation",
+    "JoystickState": "animation",
+    "IdleSource": "joystick",
+    "ShowCommand": "joystick",
+    "ShowScript": "joystick",
+    "Policy": "policy",
+    "PolicyError": "policy",
+    "PolicyMetadata": "policy",
+    "ReferenceStandIn": "policy",
+    "Runtime": "loop",
+    "RuntimeOptions": "loop",
+}
+__all__ = sorted(_EXPORTS)
 
-__all__ = [
-    "AnimationEngine",
-    "Clip",
-    "IdleSource",
-    "JoystickMapping",
-    "JoystickState",
-    "Policy",
-    "PolicyError",
-    "PolicyMetadata",
-    "ReferenceStandIn",
-    "ShowCommand",
-    "ShowScript",
-]
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        import importlib
+
+        return getattr(importlib.import_module(f"olaf.runtime.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module 'olaf.runtime' has no attribute {name!r}")

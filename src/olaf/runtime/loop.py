@@ -106,6 +106,19 @@ class TickLog:
 
 
 @dataclass
+class TickOutput:
+    """What one tick produces (paper: control input, show-function signals, audio triggers)."""
+
+    time: float
+    mode: str  # the active policy
+    command: np.ndarray  # g_t of the active policy (COMMAND_NAMES[mode] order)
+    show_targets: np.ndarray  # functional (SHOW_JOINTS order), rad
+    show_actuator_targets: np.ndarray  # servo space, rad
+    pd_targets: np.ndarray  # backbone (15), rad
+    events: list[EngineEvent]
+
+
+@dataclass
 class RunSummary:
     sim_seconds: float
     wall_seconds: float
@@ -320,7 +333,7 @@ class Runtime:
         view.actions.push(torch.as_tensor(action[None], dtype=torch.float32))
         return policy.targets(action), ref
 
-    def tick(self) -> list[EngineEvent]:
+    def tick(self) -> TickOutput:
         events = self._handle_commands()
         js = self.source.read(self.time)
         pose, clip_events = self.engine.update(self.time, self.mode, js)
@@ -371,9 +384,18 @@ class Runtime:
             self.fell = True
             events.append(EngineEvent(self.time, "fall"))
             self.log.events.append(events[-1])
+        out = TickOutput(
+            time=self.time,
+            mode=self.mode,
+            command=g.copy(),
+            show_targets=self.show.functional_target.copy(),
+            show_actuator_targets=self.show.target_new.copy(),
+            pd_targets=np.asarray(targets).copy(),
+            events=events,
+        )
         self.t_prev = self.time
         self.time = round(self.time + self.dt, 9)
-        return events
+        return out
 
     def _apply_harness(self, z_ref: float) -> None:
         """Gantry springs on the torso (see RuntimeOptions.harness): height and uprightness."""
@@ -421,7 +443,7 @@ class Runtime:
         n = int(round(duration / self.dt))
         t0 = time.perf_counter()
         for _ in range(n):
-            events = self.tick()
+            events = self.tick().events
             if any(e.type == "stop" for e in events):
                 break
             if self.fell and self.options.stop_on_fall:
@@ -454,4 +476,12 @@ def calibrate_jaw(robot, costume: sf.CostumeModel) -> sf.JawFeedforward:
     return _JAW_CACHE[key]
 
 
-__all__ = ["CHANNEL_INDEX", "RunSummary", "Runtime", "RuntimeOptions", "TickLog", "calibrate_jaw"]
+__all__ = [
+    "CHANNEL_INDEX",
+    "RunSummary",
+    "Runtime",
+    "RuntimeOptions",
+    "TickLog",
+    "TickOutput",
+    "calibrate_jaw",
+]

@@ -967,3 +967,108 @@ def track_jaw(
     ctrl.reset(data, f[0])
     q, _ = run_bench(ctrl, data, f)
     return q[:, JAW]
+
+
+# ---------------------------------------------------------------------------------------------
+# Report: ``python -m olaf.runtime.show``
+
+
+def talk_jaw_targets(dt: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """(t, jaw target) of the 'hello' clip (a spoken line), padded with 0.5 s of rest."""
+    from olaf.runtime.animation import ANIMATIONS_DIR, Clip
+
+    clip = Clip.load(ANIMATIONS_DIR / "hello.yaml")
+    t = np.arange(0.0, clip.duration + 0.5, dt)
+    return t, np.array([clip.channels["jaw"](x) for x in t])
+
+
+def jaw_study(robot, costume: CostumeModel | None = None, n_angles: int = 15) -> dict:
+    """Measure the holding torques, fit tau_ff, and track the spoken line with and without it."""
+    costume = costume or CostumeModel()
+    angles = np.linspace(0.01, 0.59, n_angles)  # the jaw's range, clear of its hard stops
+    q, tau = measure_jaw_holding_torque(robot, costume, angles)
+    ff, rms = fit_jaw_feedforward(q, tau)
+    t, target = talk_jaw_targets()
+    q_pd = track_jaw(robot, costume, None, target)
+    q_ff = track_jaw(robot, costume, ff, target)
+    return {
+        "costume": costume,
+        "q": q,
+        "tau": tau,
+        "feedforward": ff,
+        "fit_rms": rms,
+        "t": t,
+        "target": target,
+        "q_pd": q_pd,
+        "q_ff": q_ff,
+        "rms_pd": float(np.sqrt(np.mean((q_pd - target) ** 2))),
+        "rms_ff": float(np.sqrt(np.mean((q_ff - target) ** 2))),
+        "max_pd": float(np.max(np.abs(q_pd - target))),
+        "max_ff": float(np.max(np.abs(q_ff - target))),
+    }
+
+
+def main() -> None:
+    from olaf.robot import load_robot
+
+    robot = load_robot()
+    region = region_from_robot(robot)
+    deg = math.degrees
+    print("Arm: spherical 5-bar (left; the right one is its mirror image)")
+    for k, v in ARM_LINKAGE.link_arcs().items():
+        print(
+            f"  {k:16s} {deg(v):6.1f} deg   ({1e3 * ARM_LINKAGE.radius * v:5.1f} mm on a "
+            f"{1e3 * ARM_LINKAGE.radius:.0f} mm sphere)"
+        )
+    f = grid_samples(region, ("left_shoulder_swing", "left_shoulder_pitch"), 41)
+    _, a2 = ARM_LINKAGE.actuator(f[:, 0], f[:, 1])
+    fk, ik = ARM_LINKAGE.transmission(f[:, 0], f[:, 1], a2)
+    print(
+        f"  actuator 2 over the region: {deg(a2.min()):.0f} .. {deg(a2.max()):.0f} deg; "
+        f"transmission min |dc/dp| {fk.min():.2f}, |dc/da2| {ik.min():.2f}"
+    )
+    for link, name in ((EYE_PITCH_LINKAGE, "eye_pitch"), (EYELID_LINKAGE, "eyelid")):
+        phi = np.linspace(*region[name], 201)
+        th = link.actuator(phi)
+        mu = np.degrees(link.transmission_angle(th, phi))
+        print(
+            f"{name}: 4-bar crank {1e3 * link.crank:.0f} mm, coupler {1e3 * link.coupler:.1f} mm,"
+            f" rocker {1e3 * link.rocker:.0f} mm, ground {1e3 * np.hypot(*link.input_pivot):.1f}"
+            f" mm; actuator {deg(th.min()):.1f} .. {deg(th.max()):.1f} deg; transmission "
+            f"{mu.min():.0f} .. {mu.max():.0f} deg"
+        )
+    q = np.linspace(0.0, 0.6, 61)
+    up = upper_jaw_angle(q)
+    print(
+        f"jaw: lower jaw direct; upper jaw 4-bar (crank {1e3 * JAW_LINKAGE.crank:.0f} mm, coupler "
+        f"{1e3 * JAW_LINKAGE.coupler:.1f} mm, rocker {1e3 * JAW_LINKAGE.rocker:.0f} mm): lifts "
+        f"{deg(up[-1]):.1f} deg at {deg(q[-1]):.0f} deg of opening"
+    )
+    maps = fit_show_maps(region)
+    print("Fit errors over the whole functional region (grid, edges included), deg:")
+    print(f"  {'map':10s} {'act max':>8s} {'act rms':>8s} {'func max':>9s} {'func rms':>9s}")
+    for name, e in fit_report(maps).items():
+        print(
+            f"  {name:10s} {deg(e.actuator_max):8.3f} {deg(e.actuator_rms):8.3f} "
+            f"{deg(e.functional_max):9.3f} {deg(e.functional_rms):9.3f}"
+            f"   (reported bound {deg(REPORTED_FIT_ERROR[name]):.2f})"
+        )
+    print(
+        f"  eye_pitch a = {maps.eye_pitch.coef[0]:+.4f} + {maps.eye_pitch.coef[1]:.4f} phi; "
+        f"eyelid a = {maps.eyelid.coef[0]:+.4f} + {maps.eyelid.coef[1]:.4f} phi"
+    )
+    j = jaw_study(robot)
+    ff = j["feedforward"]
+    print(
+        f"Jaw feedforward from {len(j['q'])} held angles: tau_ff = {ff.c0:+.4f} {ff.c1:+.4f} q "
+        f"{ff.c_cos:+.4f} cos q  N m (fit rms {1e3 * j['fit_rms']:.1f} mN m over "
+        f"{np.ptp(j['tau']):.3f} N m of range)"
+    )
+    print(
+        f"  tracking the spoken line: rms {deg(j['rms_pd']):.2f} -> {deg(j['rms_ff']):.2f} deg, "
+        f"max {deg(j['max_pd']):.2f} -> {deg(j['max_ff']):.2f} deg with the feedforward"
+    )
+
+
+if __name__ == "__main__":
+    main()

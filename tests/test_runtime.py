@@ -60,8 +60,12 @@ def _metadata(robot, task, layout):
     neck = set(robot.groups["neck"])
     names = list(robot.groups["backbone"])
     offset, terms = 0, []
-    for name, size in layout:
-        terms.append({"name": name, "size": size, "offset": offset, "scale": 1.0, "clip": None})
+    obs_cfg = cfg.observations["policy"].terms
+    for name, size in layout:  # as olaf.rl.export records them
+        t = obs_cfg[name]
+        terms.append(
+            {"name": name, "size": size, "offset": offset, "scale": t.scale, "clip": t.clip}
+        )
         offset += size
     return {
         "task": task,
@@ -467,6 +471,23 @@ def test_run_with_a_torchscript_policy(tmp_path, robot, stand_layout):
     np.testing.assert_allclose(A["pd_targets"][-1], p.metadata.default_joint_pos, atol=1e-6)
 
 
+def test_a_policy_trained_with_other_observation_scales_is_refused(tmp_path, robot, walk_layout):
+    from olaf.runtime.loop import Runtime
+
+    meta = _metadata(robot, "olaf_walk", walk_layout)
+    for t in meta["observation_terms"]:
+        if t["name"] == "joint_velocity":
+            t["scale"] = 0.5  # the task scales it by 0.1
+    net = _Net(meta["observation_dim"], meta["default_joint_pos"], meta["action_scale"])
+    torch.jit.save(
+        torch.jit.script(net),
+        str(tmp_path / "w.pt"),
+        _extra_files={METADATA_FILE: json.dumps(meta)},
+    )
+    with pytest.raises(ValueError, match="joint_velocity was scaled by 0.5"):
+        Runtime({"walk": Policy.load(tmp_path / "w.pt")}, robot=robot)
+
+
 def test_cli_writes_a_rerun_recording(tmp_path):
     from rerun.chunk import RrdReader
 
@@ -483,6 +504,25 @@ def test_cli_writes_a_rerun_recording(tmp_path):
     for p in ("/runtime/g/stand", "/runtime/show/target", "/runtime/events", "/world/path_frame"):
         assert p in paths
     assert any(p.startswith("/world/robot/") for p in paths)
+
+
+@pytest.mark.slow
+def test_demo_show_runs_without_a_fall_on_trained_policies(robot):
+    """The issue's claim, for real policies: OLAF_POLICIES=stand.onnx:walk.onnx (exported by
+    olaf.rl.export). No harness, no stand-in."""
+    import os
+
+    from olaf.runtime.loop import Runtime
+
+    paths = os.environ.get("OLAF_POLICIES")
+    if not paths:
+        pytest.skip("set OLAF_POLICIES=<stand policy>:<walk policy> (trained, exported)")
+    policies = {p.kind: p for p in map(Policy.load, paths.split(":"))}
+    assert set(policies) == {"stand", "walk"}
+    rt = Runtime(policies, source=ShowScript.load("demo"), robot=robot)
+    s = rt.run()
+    assert not s.fell and [k for _, k in s.switches] == ["walk", "stand"]
+    assert s.real_time_factor > 1.0
 
 
 def test_unknown_clip_in_a_show_is_an_error(robot, library):

@@ -79,6 +79,12 @@ def main(argv=None) -> int:
             "(not a learned policy; it does not balance a walk)",
             file=sys.stderr,
         )
+    walks = any(c.action == "walk" for c in getattr(source, "timeline", []))
+    if "walk" in rt.stand_ins and walks and not args.harness:
+        print(
+            "note: this show walks on the stand-in without --harness: expect a fall",
+            file=sys.stderr,
+        )
     print(f"show {source.name!r}: {len(rt.library)} clips, background {rt.engine.background}")
     s = rt.run(args.duration)
     for e in s.events:

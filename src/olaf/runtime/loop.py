@@ -40,7 +40,7 @@ from olaf.runtime.animation import (
     show_targets_from_pose,
 )
 from olaf.runtime.joystick import IdleSource
-from olaf.runtime.observation import MujocoEnvView, check_layout
+from olaf.runtime.observation import MujocoEnvView, check_layout, check_term_scales
 from olaf.runtime.policy import Policy, PolicyError, ReferenceStandIn
 from olaf.runtime.switching import (
     POSTURE_SLICE,
@@ -181,6 +181,7 @@ class Runtime:
             meta = policies[kind].metadata
             meta.check_robot(robot)
             check_layout(self.views[kind].layout, meta.observation_terms, meta.task)
+            check_term_scales(self.tasks[kind], meta.raw.get("observation_terms"), meta.task)
         self.policies = policies
         self.plan = plan_switch(self.generators["walk"], self.generators["stand"])
         self.neutral = {
@@ -274,7 +275,11 @@ class Runtime:
             g[POSTURE_SLICE] = self.plan.posture  # steer to the posture walking starts from
         if kind == "walk" and self.pending == "stand":
             g[VELOCITY_SLICE] = 0.0  # slow down, then stop at a double support
-        ranges = self.tasks[kind].commands.ranges
+        # the ranges the policy was trained on (its metadata), else its task's
+        ranges = (
+            self.policies[kind].metadata.raw.get("command_ranges")
+            or self.tasks[kind].commands.ranges
+        )
         lo = np.array([ranges[n][0] for n in COMMAND_NAMES[kind]])
         hi = np.array([ranges[n][1] for n in COMMAND_NAMES[kind]])
         return self.limiters[kind].step(np.clip(g, lo, hi))

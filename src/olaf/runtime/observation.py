@@ -179,3 +179,20 @@ def check_layout(view_layout, policy_layout, task: str) -> None:
             f"policy for {task}: observation layout {b} differs from the runtime's {a}"
             + (f" (first difference: {diff[0]})" if diff else " (different lengths)")
         )
+
+
+def check_term_scales(task_cfg, raw_terms, task: str) -> None:
+    """Scales and clips the export recorded must be the ones this task config applies (a policy
+    trained with an observation override needs that override here too)."""
+    terms = task_cfg.observations["policy"].terms
+    for t in raw_terms or []:
+        if not isinstance(t, dict) or t.get("name") not in terms:
+            continue
+        mine = terms[t["name"]]
+        if "scale" in t and not np.isclose(float(t["scale"]), float(mine.scale)):
+            raise ValueError(
+                f"policy for {task}: term {t['name']} was scaled by {t['scale']} in training, "
+                f"the task config here scales it by {mine.scale}"
+            )
+        if "clip" in t and (t["clip"] is None) != (mine.clip is None):
+            raise ValueError(f"policy for {task}: term {t['name']} clip {t['clip']} != {mine.clip}")

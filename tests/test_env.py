@@ -49,14 +49,14 @@ def test_200_random_steps_without_nan_with_resets_and_separate_time_outs(env):
 
 def test_reset_starts_on_the_reference(env):
     ids = torch.arange(NUM)
-    env._reset_worlds(ids)
+    env.reset_worlds(ids)
     assert env.tracking_error().max().item() < 1e-4
     err = env.state.torso_pos_p[:, :2] - env.ref.torso_pos[:, :2]
     assert err.abs().max().item() < 1e-4
 
 
 def test_randomization_stays_in_range_and_differs_between_worlds(env):
-    env._reset_worlds(torch.arange(NUM))
+    env.reset_worlds(torch.arange(NUM))
     mu = env.privileged.friction
     assert torch.all((mu >= 0.4) & (mu <= 1.2))
     assert mu.unique().numel() == NUM

@@ -193,7 +193,7 @@ class OlafEnv:
 
         all_ids = torch.arange(self.num_envs, device=dev)
         self.events.apply("startup", all_ids)
-        self._reset_worlds(all_ids)
+        self.reset_worlds(all_ids)
         self.observations = ObservationManager(cfg.observations, self)
         self.obs = self.observations.compute()
 
@@ -217,10 +217,10 @@ class OlafEnv:
             self.episode_step += 1
 
         with timer("path_frame_commands"):
-            self._advance_phase_and_path_frame()
+            self.advance_phase_and_path_frame()
             self.commands.step(self.dt)
         with timer("state"):
-            self._read_state()
+            self.read_state()
         with timer("reference"):
             self.ref = self.reference(self.path_frame, self.commands.command, self.phase)
 
@@ -234,14 +234,14 @@ class OlafEnv:
             if len(reset_ids):
                 self.extras["log"].update(self.rewards.reset(reset_ids, self.cfg.episode_length_s))
                 self.extras["log"].update(self.terminations.episode_log(reset_ids))
-                self._reset_worlds(reset_ids)
+                self.reset_worlds(reset_ids)
         with timer("events"):
             self.events.step(self.dt)
         with timer("observations"):
             self.obs = self.observations.compute()
         return self.obs, reward, terminated, truncated, self.extras
 
-    def _advance_phase_and_path_frame(self) -> None:
+    def advance_phase_and_path_frame(self) -> None:
         if self.kind == "walk":
             self.phase = torch.remainder(self.phase + self.dt / self.reference.period, 1.0)
             v_path = self.commands.command[:, VELOCITY]
@@ -266,7 +266,7 @@ class OlafEnv:
             self.cfg.reference.path_frame,
         )
 
-    def _read_state(self) -> None:
+    def read_state(self) -> None:
         v, acc, p = self.sim.views, self.sim.accum, self.sim.pipeline.params
         pos, quat = v.qpos[:, 0:3], v.qpos[:, 3:7]
         lin_w = v.qvel[:, 0:3]
@@ -311,7 +311,7 @@ class OlafEnv:
     # -----------------------------------------------------------------------------------------
     # Resets.
 
-    def _reset_worlds(self, env_ids: torch.Tensor) -> None:
+    def reset_worlds(self, env_ids: torch.Tensor) -> None:
         """Randomize, draw a command and a phase, and start the worlds on the reference."""
         n, dev = len(env_ids), self.device
         self.events.apply("reset", env_ids)
@@ -335,7 +335,7 @@ class OlafEnv:
         self.events.reset_clocks(env_ids)
         self.episode_step[env_ids] = 0
         self._qd_prev[env_ids] = qvel[:, self.backbone_dof_ids]
-        self._read_state()
+        self.read_state()
         full = self.reference(self.path_frame, self.commands.command, self.phase)
         self.ref = full
 

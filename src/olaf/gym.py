@@ -40,7 +40,7 @@ class OlafVectorEnv(VectorEnv):
     def reset(self, *, seed=None, options=None):
         if seed is not None:
             torch.manual_seed(seed)
-        self.env._reset_worlds(torch.arange(self.num_envs, device=self.env.device))
+        self.env.reset_worlds(torch.arange(self.num_envs, device=self.env.device))
         obs = self.env.observations.compute()
         return obs["policy"], {"critic": obs["critic"]}
 

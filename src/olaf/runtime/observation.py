@@ -1,6 +1,6 @@
 """The policy's observation s_t, g_t from C MuJoCo, computed by the training code itself.
 
-There is one definition of what a policy observes: ``OlafEnv._read_state`` (the measured state,
+There is one definition of what a policy observes: ``OlafEnv.read_state`` (the measured state,
 expressed relative to the path frame) and the term functions of ``olaf.terms.observations``
 assembled by ``ObservationManager`` (order, scale, clip). The runtime does not re-implement
 either. ``MujocoEnvView`` is an env-like object with batch 1 whose simulator views are torch
@@ -8,7 +8,7 @@ tensors filled from ``mujoco.MjData`` and from the runtime's actuator pipeline
 (``olaf.actuators.MujocoActuators``); the training code runs on it unchanged. Only the policy
 group is built, with its noise off (a deployed policy sees the sensors, not training noise).
 
-If ``OlafEnv._read_state`` starts to need another simulator quantity, building the view fails
+If ``OlafEnv.read_state`` starts to need another simulator quantity, building the view fails
 loudly (AttributeError) and tests/test_runtime.py compares the two observations number by
 number.
 """
@@ -56,12 +56,12 @@ class FootContacts:
 
 
 class MujocoEnvView:
-    """What ``OlafEnv._read_state`` and the observation terms read, for one C MuJoCo world.
+    """What ``OlafEnv.read_state`` and the observation terms read, for one C MuJoCo world.
 
     Attributes mirror OlafEnv's: ``sim.views`` / ``sim.accum`` / ``sim.pipeline.params``,
     ``path_frame``, ``phase``, ``commands.command``, ``actions`` (a_{t-1}, a_{t-2}),
     ``q_default``, ``index``, ``cfg``, ``dt``, ``terrain``, ``reference``; ``state`` after
-    ``read``. Besides ``_read_state`` the runtime reuses OlafEnv's path-frame and gait-phase
+    ``read``. Besides ``read_state`` the runtime reuses OlafEnv's path-frame and gait-phase
     update and its placement of the robot on a reference.
     """
 
@@ -130,13 +130,13 @@ class MujocoEnvView:
     def read(self, data: mujoco.MjData) -> None:
         """The measured state (``self.state``), by OlafEnv's own code."""
         self.load(data)
-        OlafEnv._read_state(self)
+        OlafEnv.read_state(self)
 
     def advance(self, data: mujoco.MjData) -> None:
         """Gait phase and path frame after a physics step, by OlafEnv's own code (walking
         integrates the commanded path velocity, standing converges to the feet)."""
         self.load(data)
-        OlafEnv._advance_phase_and_path_frame(self)
+        OlafEnv.advance_phase_and_path_frame(self)
 
     def state_on_reference(self, ref, frame: torch.Tensor):
         """qpos, qvel (numpy) of the robot exactly on a reference, as training resets do."""

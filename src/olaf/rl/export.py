@@ -90,6 +90,7 @@ def policy_metadata(infos: dict, actor) -> dict:
     has_norm = not isinstance(norm, nn.Identity)
     return {
         "task": infos["task"],
+        "kind": infos["kind"],
         "code_revision": infos["code_revision"],
         "layout_hash": infos["layout_hash"],
         "policy_dt_s": infos["robot"]["dt"],

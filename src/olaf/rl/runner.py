@@ -245,8 +245,12 @@ class OlafRunner(OnPolicyRunner):
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
 
         def request_stop(signum, frame):
-            if OlafLogger.stop_requested:  # second Ctrl-C: abort now, nothing saved
-                raise KeyboardInterrupt
+            if OlafLogger.stop_requested:
+                # A second Ctrl-C aborts at once. A SIGTERM after it does not: torchrun sends one
+                # to its workers when it is interrupted itself, and they should still save.
+                if signum == signal.SIGINT:
+                    raise KeyboardInterrupt
+                return
             OlafLogger.stop_requested = True
             if self.gpu_global_rank == 0:
                 print(

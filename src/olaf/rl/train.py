@@ -25,6 +25,7 @@ from olaf.config import (
     parse_cli,
     parse_override,
     save_yaml,
+    to_dict,
 )
 from olaf.rl.checkpoint import (
     CheckpointError,
@@ -33,7 +34,7 @@ from olaf.rl.checkpoint import (
     load_checkpoint,
     run_dir_of,
 )
-from olaf.tasks import TaskCfg, load_task
+from olaf.tasks import TaskCfg, available_tasks, load_task
 from olaf.train_cfg import GPU_MAX_ITERATIONS, TrainCfg, max_iterations
 
 TRAIN_KEYS = tuple(f.name for f in dataclasses.fields(TrainCfg))
@@ -95,8 +96,32 @@ def new_run_dir(train: TrainCfg, task: str) -> Path:
     return path
 
 
+def flat_keys(cfg, prefix: str = "") -> list[tuple[str, object]]:
+    """[(dotted key, default)] of a config, for --help."""
+    out = []
+    for key, value in to_dict(cfg).items():
+        if isinstance(value, dict):
+            out += flat_keys(getattr(cfg, key), f"{prefix}{key}.")
+        else:
+            out.append((f"{prefix}{key}", value))
+    return out
+
+
+def help_text() -> str:
+    keys = "\n".join(f"  {k}={v}" for k, v in flat_keys(TrainCfg()))
+    return (
+        "usage: python train.py task=<task> [dotted.key=value ...]\n"
+        f"tasks: {', '.join(available_tasks())}\n\n{__doc__.strip()}\n\n"
+        f"train keys (defaults):\n{keys}\n\n"
+        "task keys: see envs/<task>.yaml, envs/common.yaml and rewards/*.yaml; docs/training.md"
+    )
+
+
 def main(argv: list[str]) -> int:
     positional, overrides = parse_cli(argv)
+    if {"-h", "--help"} & set(positional):
+        print(help_text())
+        return 0
     if positional:
         raise ConfigError(
             f"unexpected argument '{positional[0]}' "
@@ -154,7 +179,6 @@ def main(argv: list[str]) -> int:
     run_dir = None
     if main_rank:
         run_dir = run_dir_of(resume[0]) if resume else new_run_dir(train, task_cfg.name)
-        save_yaml({"task": task_cfg, "train": train}, run_dir / "config.yaml")
 
     torch.manual_seed(seed)
     runner = OlafRunner(OlafVecEnv(env), train, run_dir, device, infos)
@@ -162,14 +186,17 @@ def main(argv: list[str]) -> int:
         try:
             runner.load_state(resume[1])
         except (RuntimeError, KeyError, ValueError) as e:
-            msg = " ".join(str(e).split())[:160]
+            msg = " ".join(str(e).split())[:100]
             raise CheckpointError(
-                f"{resume[0].name} does not fit the configured networks: {msg}"
+                f"{resume[0].name} does not fit the configured networks (actor/critic "
+                f"hidden_dims or activation differ from the checkpoint's): {msg}"
             ) from None
         if main_rank:
             print(
                 f"[{task_cfg.name}] resuming {resume[0]} after iteration {runner.iterations_done}"
             )
+    if main_rank:  # written once a resumed checkpoint is known to fit
+        save_yaml({"task": task_cfg, "train": train}, run_dir / "config.yaml")
     if main_rank:
         print(
             f"[{task_cfg.name}] run directory {run_dir} (tensorboard --logdir {run_dir.parent})",

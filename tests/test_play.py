@@ -65,6 +65,45 @@ def test_sweep_visits_each_dimension_over_its_range():
     assert ((g >= low - 1e-6) & (g <= high + 1e-6)).all()
 
 
+def test_geoms_are_drawn_where_mujoco_puts_them(robot):
+    """Body pose x instance pose (what the viewer composes) equals MuJoCo's geom pose."""
+    import mujoco
+
+    from olaf.viz import geom_instances
+
+    m = robot.model
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(0)
+    d.qpos[:] = m.key_qpos[0]
+    quat = rng.normal(size=4)
+    d.qpos[3:7] = quat / np.linalg.norm(quat)  # any orientation
+    d.qpos[7:] += rng.uniform(-0.3, 0.3, size=m.nq - 7)  # and joint angles
+    mujoco.mj_kinematics(m, d)
+    drawn = 0
+    for body in range(1, m.nbody):
+        gids = [g for g in np.flatnonzero(m.geom_bodyid == body) if m.geom_type[g] != 0]
+        by_kind = defaultdict(list)
+        for g in gids:
+            kind = {2: "ellipsoids", 4: "ellipsoids", 6: "boxes", 3: "capsules", 5: "cylinders"}
+            by_kind[kind[int(m.geom_type[g])]].append(g)
+        R_body = d.xmat[body].reshape(3, 3)
+        for kind, inst in geom_instances(m, body).items():
+            for j, g in enumerate(by_kind[kind]):
+                x, y, z, w = inst["quat"][j]
+                R_inst = np.zeros(9)
+                mujoco.mju_quat2Mat(R_inst, np.array([w, x, y, z]))
+                R = R_body @ R_inst.reshape(3, 3)
+                np.testing.assert_allclose(R, d.geom_xmat[g].reshape(3, 3), atol=1e-9)
+                p = d.xpos[body] + R_body @ inst["pos"][j]
+                want = d.geom_xpos[g]
+                if kind == "capsules":  # drawn from one end cap centre along +z
+                    want = want - R[:, 2] * m.geom_size[g, 1]
+                    assert inst["lengths"][j] == pytest.approx(2 * m.geom_size[g, 1])
+                np.testing.assert_allclose(p, want, atol=1e-9)
+                drawn += 1
+    assert drawn == int((m.geom_bodyid > 0).sum())  # every robot geom is drawn
+
+
 def test_play_logs_robot_ghost_and_time_series(tmp_path_factory, tmp_path):
     run_dir = trained_run(tmp_path_factory, "olaf_walk")
     out_file = tmp_path / "walk.rrd"
@@ -97,6 +136,7 @@ def test_play_logs_robot_ghost_and_time_series(tmp_path_factory, tmp_path):
     robot = np.array(cols["/world/env_0/robot/torso"]["Transform3D:translation"])
     ghost = np.array(cols["/world/env_0/reference/torso"]["Transform3D:translation"])
     assert np.abs(robot - ghost).max() > 1e-3
+    assert np.linalg.norm(robot[0] - ghost[0]) < 0.05  # the episode starts on the reference
     # Temperatures are the actuators' (deg C, near ambient to hot), not normalized observations.
     temps = np.array(cols["/env_0/temperature"]["Scalars:scalars"])
     assert 15.0 < temps.min() and temps.max() < 150.0

@@ -38,42 +38,45 @@ def _rotate(wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
 
 
-def body_shapes(rr, model: mujoco.MjModel, body: int, rgba=None) -> dict:
-    """The geoms of one body as rerun archetypes in the body frame, one per shape kind.
+def geom_instances(model: mujoco.MjModel, body: int, rgba=None) -> dict[str, dict[str, np.ndarray]]:
+    """The geoms of one body, grouped by rerun shape kind, in the body frame.
 
-    Each archetype holds all geoms of its kind as instances (pose per instance), which keeps
-    the recording small. Planes, height fields and meshes are not drawn (the floor is).
+    {kind: {"pos", "quat" (x, y, z, w), "colors" (RGBA8), and "half_sizes" or "lengths" and
+    "radii"}}; kinds: ellipsoids (spheres too), boxes, capsules, cylinders. A capsule's "pos" is
+    the centre of its first end cap (rerun's capsules run from their origin along +z). Planes,
+    height fields and meshes are left out (the floor is drawn on its own).
     """
     g = mujoco.mjtGeom
     kinds: dict[str, dict[str, list]] = {}
     for gid in np.flatnonzero(model.geom_bodyid == body):
         gtype, size = int(model.geom_type[gid]), model.geom_size[gid]
         pos, quat = model.geom_pos[gid].copy(), model.geom_quat[gid]
-        color = _rgba8(model.geom_rgba[gid] if rgba is None else rgba)
-        if gtype in (g.mjGEOM_SPHERE, g.mjGEOM_ELLIPSOID):
-            kind, dims = (
-                "ellipsoids",
-                {"half_sizes": [size[0]] * 3 if gtype == g.mjGEOM_SPHERE else size[:3]},
-            )
+        if gtype == g.mjGEOM_SPHERE:
+            kind, dims = "ellipsoids", {"half_sizes": np.full(3, size[0])}
+        elif gtype == g.mjGEOM_ELLIPSOID:
+            kind, dims = "ellipsoids", {"half_sizes": size[:3]}
         elif gtype == g.mjGEOM_BOX:
             kind, dims = "boxes", {"half_sizes": size[:3]}
-        elif gtype == g.mjGEOM_CAPSULE:  # rerun's capsule runs from its origin along +z
+        elif gtype == g.mjGEOM_CAPSULE:
             kind, dims = "capsules", {"lengths": 2 * size[1], "radii": size[0]}
             pos = pos + _rotate(quat, np.array([0.0, 0.0, -size[1]]))
-        elif gtype == g.mjGEOM_CYLINDER:  # centred, along z
+        elif gtype == g.mjGEOM_CYLINDER:  # centred, along z, as in MuJoCo
             kind, dims = "cylinders", {"lengths": 2 * size[1], "radii": size[0]}
         else:
             continue
-        entry = kinds.setdefault(
-            kind, {"pos": [], "quat": [], "colors": [], **{k: [] for k in dims}}
-        )
+        entry = kinds.setdefault(kind, {"pos": [], "quat": [], "colors": []})
         entry["pos"].append(pos)
         entry["quat"].append(_xyzw(quat))
-        entry["colors"].append(color)
+        entry["colors"].append(_rgba8(model.geom_rgba[gid] if rgba is None else rgba))
         for k, v in dims.items():
-            entry[k].append(v)
+            entry.setdefault(k, []).append(v)
+    return {kind: {k: np.asarray(v) for k, v in e.items()} for kind, e in kinds.items()}
+
+
+def body_shapes(rr, model: mujoco.MjModel, body: int, rgba=None) -> dict:
+    """``geom_instances`` as rerun archetypes (all geoms of a kind in one: a small recording)."""
     out = {}
-    for kind, e in kinds.items():
+    for kind, e in geom_instances(model, body, rgba).items():
         common = {"quaternions": e["quat"], "colors": e["colors"]}
         if kind == "ellipsoids":
             out[kind] = rr.Ellipsoids3D(

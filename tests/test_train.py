@@ -202,6 +202,7 @@ def test_wrong_type_names_key_and_type():
         ("ppo.gamma=high", "'ppo.gamma' expects float"),
         ("runner.max_iterations=1.5", "'runner.max_iterations' expects int"),
         ("model.pt", "unexpected argument 'model.pt'"),
+        ("device=tpu", "device=tpu: expected auto, cpu, cuda"),
     ],
 )
 def test_more_config_errors_in_process(override, needle, capsys):

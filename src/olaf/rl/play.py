@@ -122,9 +122,9 @@ def main(argv: list[str]) -> int:
     ckpt, data = load_checkpoint(args.checkpoint)
     cfg = task_config(data, overrides)
     run_dir = run_dir_of(ckpt)
-    device = args.device
-    if device == "auto":
-        device = "cuda:0" if torch.cuda.is_available() else "cpu"
+    from olaf.rl.runner import resolve_device
+
+    device = resolve_device(args.device)
     cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, device=device))
 
     import warp as wp

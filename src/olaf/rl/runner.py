@@ -48,8 +48,17 @@ class Dist:
 
 
 def resolve_device(device: str) -> str:
+    """'auto' -> cuda:0 or cpu; a CUDA device without a GPU is a one-line error."""
     if device == "auto":
         return "cuda:0" if torch.cuda.is_available() else "cpu"
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        from olaf.config import ConfigError
+
+        raise ConfigError(f"device={device} but no CUDA GPU is visible (use device=cpu or auto)")
+    if device != "cpu" and not device.startswith("cuda"):
+        from olaf.config import ConfigError
+
+        raise ConfigError(f"device={device}: expected auto, cpu, cuda or cuda:<index>")
     return device
 
 

@@ -56,6 +56,12 @@ def parse_args(argv: list[str]):
     p.add_argument("--no-export", action="store_true", help="do not export ONNX / TorchScript")
     p.add_argument("--export-only", action="store_true", help="export, then stop (no simulation)")
     p.add_argument(
+        "--runtime",
+        action="store_true",
+        help="export, then run the policy in the C MuJoCo runtime loop; the options after it go "
+        "to python -m olaf.runtime (e.g. --show demo --rerun show.rrd)",
+    )
+    p.add_argument(
         "--device", default="cpu", help="simulation device (default cpu; 'auto' for the GPU)"
     )
     return p.parse_args(positional), overrides
@@ -320,9 +326,26 @@ def _actor_mean(actor, obs: torch.Tensor) -> torch.Tensor:
     return actor(TensorDict({"policy": obs}, batch_size=[obs.shape[0]]))
 
 
+def run_in_runtime(argv: list[str]) -> int:
+    """``play.py <checkpoint> --runtime [runtime options]``: export the policy, then run it in the
+    deployment loop (C MuJoCo, one world, the animation engine; ``python -m olaf.runtime``)."""
+    i = argv.index("--runtime")
+    ours, runtime_args = argv[:i], argv[i + 1 :]
+    code = main([*ours, "--export-only"])
+    if code:
+        return code
+    ckpt, _ = load_checkpoint(parse_args(ours)[0].checkpoint)
+    from olaf.runtime.__main__ import main as runtime_main
+
+    return runtime_main([str(run_dir_of(ckpt) / "exported"), *runtime_args])
+
+
 def cli(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
     try:
-        return main(sys.argv[1:] if argv is None else argv)
+        if "--runtime" in argv:
+            return run_in_runtime(argv)
+        return main(argv)
     except (ConfigError, CheckpointError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from olaf.config import ConfigError, apply_overrides, from_dict, parse_cli, parse_override
+from olaf.reference.library import GeneratorError
 from olaf.rl.checkpoint import (
     CheckpointError,
     check_compatible,
@@ -346,6 +347,6 @@ def cli(argv: list[str] | None = None) -> int:
         if "--runtime" in argv:
             return run_in_runtime(argv)
         return main(argv)
-    except (ConfigError, CheckpointError) as e:
+    except (ConfigError, CheckpointError, GeneratorError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

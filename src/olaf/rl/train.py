@@ -27,6 +27,7 @@ from olaf.config import (
     save_yaml,
     to_dict,
 )
+from olaf.reference.library import GeneratorError
 from olaf.rl.checkpoint import (
     CheckpointError,
     check_compatible,
@@ -238,7 +239,7 @@ def cli(argv: list[str] | None = None) -> int:
     """Entry point: configuration and checkpoint problems are one line and exit status 2."""
     try:
         return main(sys.argv[1:] if argv is None else argv)
-    except (ConfigError, CheckpointError) as e:
+    except (ConfigError, CheckpointError, GeneratorError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -1,0 +1,18 @@
+"""The paper's experiments ("Results") in simulation: ``python -m olaf.eval <experiment>``.
+
+- ``tracking``: joint-tracking error across the control-input range, falls, walking velocity,
+  push survival (``olaf.eval.tracking``).
+- ``thermal-fit``: least-squares fit of the thermal model from a torque/temperature log, with a
+  demo on a richer simulated neck actuator (``olaf.eval.thermal_fit``).
+- ``thermal-reward``: neck temperature with and without the thermal reward, and one hour of the
+  look-up protocol (``olaf.eval.thermal_reward``).
+- ``impact``: swing-phase foot velocity and height, touchdown speed, a sound proxy in dB
+  (``olaf.eval.impact``).
+- ``heel-toe``: flat-foot against heel-toe reference: tracking and sole pitch
+  (``olaf.eval.heel_toe``).
+
+Metrics are small pure functions in ``olaf.eval.metrics``; loading a policy and the evaluation
+setting of the environment are in ``olaf.eval.common``. See docs/results.md.
+"""
+
+EXPERIMENTS = ("tracking", "thermal-fit", "thermal-reward", "impact", "heel-toe")

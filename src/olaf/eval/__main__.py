@@ -1,0 +1,89 @@
+"""``python -m olaf.eval <experiment> [checkpoint(s)] [options] [key=value ...]``
+
+Experiments (each prints a table, writes JSON, saves docs/figures/eval_<experiment>.png):
+
+  tracking        CKPT [CKPT ...]       joint-tracking error, falls, velocity, pushes
+  thermal-fit     [LOG.csv] [--demo]    fit (alpha, beta, T_ambient); validate on a 10 min log
+  thermal-reward  BASELINE THERMAL      neck temperature with and without the thermal reward
+  impact          BASELINE IMPACT       foot velocity, touchdown speed, sound proxy (dB)
+  heel-toe        FLAT HEEL_TOE         tracking and foot pitch, flat-foot vs heel-toe reference
+
+``key=value`` arguments override the task config stored in every checkpoint (as play.py).
+``python -m olaf.eval <experiment> --help`` lists an experiment's options.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+
+EXPERIMENTS = {
+    "tracking": "olaf.eval.tracking",
+    "thermal-fit": "olaf.eval.thermal_fit",
+    "thermal-reward": "olaf.eval.thermal_reward",
+    "impact": "olaf.eval.impact",
+    "heel-toe": "olaf.eval.heel_toe",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    import importlib
+
+    p = argparse.ArgumentParser(
+        prog="python -m olaf.eval",
+        description=__doc__.split("\n\n")[0],
+        epilog=__doc__.split("\n\n", 1)[1],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = p.add_subparsers(dest="experiment", required=True, metavar="experiment")
+    for name, module in EXPERIMENTS.items():
+        mod = importlib.import_module(module)
+        doc = (mod.__doc__ or "").strip()
+        sp = sub.add_parser(
+            name,
+            help=doc.splitlines()[0] if doc else name,
+            description=doc,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        mod.add_arguments(sp)
+        sp.add_argument("--json", help="result file (default runs/eval/<experiment>.json)")
+        sp.add_argument("--figure", help="figure file (default docs/figures/eval_<name>.png)")
+        sp.add_argument("--no-figure", action="store_true")
+        if name != "thermal-fit":
+            sp.add_argument("--device", default="cpu", help="cpu (default), cuda:0 or auto")
+            sp.add_argument("--seed", type=int, default=0)
+        sp.set_defaults(module=module)
+    return p
+
+
+def main(argv: list[str] | None = None) -> dict:
+    import importlib
+
+    from olaf.config import parse_cli
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    positional, overrides = parse_cli(argv)
+    args = build_parser().parse_args(positional)
+    args.overrides = overrides
+    if overrides and args.experiment == "thermal-fit":
+        raise SystemExit(f"thermal-fit takes no key=value overrides: {overrides}")
+    return importlib.import_module(args.module).run(args)
+
+
+def cli() -> int:
+    from olaf.config import ConfigError
+    from olaf.rl.checkpoint import CheckpointError
+
+    try:
+        main()
+    except (ConfigError, CheckpointError, ValueError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(cli())

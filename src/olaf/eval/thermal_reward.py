@@ -1,0 +1,315 @@
+"""Thermal reward (paper "Thermal Model Evaluation", second half): a standing policy trained
+without the thermal reward against one trained with it, on the paper's protocol: look up (neck
+pitch command -0.7 rad) and slowly turn the head left and right (neck yaw a sine, default
++-0.6 rad over 20 s). Neck-pitch temperature, mean absolute tracking error and squared neck-pitch
+torque over time (paper: without the reward 100 degC within 40 s, where the experiment stopped;
+with it a slower rise and tracking relaxed near 80 degC). Then the same motion for an hour with
+the thermal policy: mean temperature and tracking error over the final minute (paper: 77.3 degC,
+0.14 rad).
+
+The tracking error is reported over all 15 backbone joints (the paper's tracking metric) and over
+the 3 neck joints (the paper's 0.14 rad reads like the neck's: see docs/results.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from olaf.eval.common import Policy, Recorder, classify, command_vector, rollout
+
+PAPER = {
+    "baseline_reaches_100C_within_s": 40.0,
+    "T_max_C": 80.0,
+    "hour_final_minute_T_C": 77.3,
+    "hour_final_minute_tracking_rad": 0.14,
+}
+STOP_C = 100.0  # the paper stopped the baseline here to protect the actuator
+
+
+def protocol(env, pitch: float, yaw_amplitude: float, yaw_period_s: float):
+    """g(t): look up at ``pitch`` and turn the head left and right, the rest nominal."""
+
+    def g(t: float):
+        return command_vector(
+            env,
+            neck_pitch=pitch,
+            neck_yaw=yaw_amplitude * math.sin(2 * math.pi * t / yaw_period_s),
+        )
+
+    return g
+
+
+def run_protocol(policy: Policy, args, seconds: float, stop_at_C: float | None, name: str):
+    env = policy.make_env(
+        args.worlds, args.device, seconds=seconds, neck_T0=args.T0, seed=args.seed
+    )
+    pitch_i = env.robot.groups["backbone"].index("neck_pitch")
+    neck = env.index.neck
+    rec = Recorder()
+    hot = {"now": False}
+
+    def record(env, terminated, truncated):
+        s = env.state
+        err = (s.q - env.ref.joint_pos).abs()
+        T = s.temperature[:, pitch_i]
+        rec.add(
+            T=T,
+            tau_sq=s.torque_sq[:, pitch_i],
+            err_all=err.mean(1),
+            err_neck=err[:, neck].mean(1),
+            err_pitch=err[:, pitch_i],
+            q_pitch=s.q[:, pitch_i],
+            fell=terminated,
+        )
+        if stop_at_C is not None:
+            hot["now"] = bool((T.mean() >= stop_at_C).item())
+
+    g = protocol(env, args.pitch, args.yaw_amplitude, args.yaw_period)
+    done, wall = rollout(
+        env, policy, int(round(seconds / env.dt)), g, record, stop=lambda: hot["now"], name=name
+    )
+    a = rec.arrays()
+    series = {k: v.mean(axis=1) for k, v in a.items() if k != "fell"}  # mean over worlds
+    series["t"] = (np.arange(done) + 1) * env.dt
+    return series, {
+        "falls": int(a["fell"].sum()),
+        "wall_s": wall,
+        "steps": done,
+        "worlds": env.num_envs,
+    }
+
+
+def first_time(t: np.ndarray, x: np.ndarray, level: float) -> float | None:
+    hit = np.flatnonzero(x >= level)
+    return float(t[hit[0]]) if len(hit) else None
+
+
+def summarize(series: dict, info: dict, cool_s: float = 20.0) -> dict:
+    t, T = series["t"], series["T"]
+    cool = t <= cool_s
+    return {
+        "seconds": float(t[-1]),
+        "T_start_C": float(T[0]),
+        "T_end_C": float(T[-1]),
+        "T_max_C": float(T.max()),
+        "time_to_80C_s": first_time(t, T, 80.0),
+        "time_to_100C_s": first_time(t, T, STOP_C),
+        "tracking_all_rad_first_20s": float(series["err_all"][cool].mean()),
+        "tracking_neck_rad_first_20s": float(series["err_neck"][cool].mean()),
+        "tracking_all_rad": float(series["err_all"].mean()),
+        "tracking_neck_rad": float(series["err_neck"].mean()),
+        "tau_sq_mean": float(series["tau_sq"].mean()),
+        **info,
+    }
+
+
+def final_minute(series: dict, info: dict) -> dict:
+    t = series["t"]
+    last = t > t[-1] - 60.0
+    return {
+        "minutes": float(t[-1] / 60.0),
+        "final_minute_T_C": float(series["T"][last].mean()),
+        "final_minute_tracking_all_rad": float(series["err_all"][last].mean()),
+        "final_minute_tracking_neck_rad": float(series["err_neck"][last].mean()),
+        "final_minute_pitch_error_rad": float(series["err_pitch"][last].mean()),
+        "final_minute_tau_sq": float(series["tau_sq"][last].mean()),
+        "T_max_C": float(series["T"].max()),
+        **info,
+    }
+
+
+def run(args) -> dict:
+    from olaf.eval import report
+
+    pols = [Policy(p, args.overrides) for p in args.checkpoints]
+    baseline, thermal = classify(
+        pols, lambda p: p.reward_weight("neck_temperature") == 0.0, "trained without the reward"
+    )
+    out = {
+        "experiment": "thermal-reward",
+        "paper": PAPER,
+        "protocol": {
+            "neck_pitch_rad": args.pitch,
+            "yaw_amplitude_rad": args.yaw_amplitude,
+            "yaw_period_s": args.yaw_period,
+            "T0_C": args.T0,
+            "worlds": args.worlds,
+        },
+        "policies": {
+            "baseline": {
+                **baseline.describe(),
+                "neck_temperature_weight": baseline.reward_weight("neck_temperature"),
+            },
+            "thermal": {
+                **thermal.describe(),
+                "neck_temperature_weight": thermal.reward_weight("neck_temperature"),
+            },
+        },
+    }
+    series = {}
+    for key, pol, stop in (("baseline", baseline, STOP_C), ("thermal", thermal, None)):
+        s, info = run_protocol(pol, args, args.seconds, stop, f"{key} {pol.label}")
+        series[key] = s
+        out[key] = summarize(s, info)
+    if args.minutes > 0:
+        s, info = run_protocol(thermal, args, 60.0 * args.minutes, None, "hour")
+        series["long"] = s
+        out["long"] = final_minute(s, info)
+    print(table(out))
+    report.write_json(out, args.json)
+    if not args.no_figure:
+        print(f"figure: {plot(out, series, args.figure)}")
+    return out
+
+
+def _t(x) -> str:
+    return "not reached" if x is None else f"{x:.1f}"
+
+
+def table(out: dict) -> str:
+    from olaf.eval.report import format_table
+
+    rows = []
+    for key in ("baseline", "thermal"):
+        r = out[key]
+        rows.append(
+            [
+                f"{key} ({out['policies'][key]['label']})",
+                f"{r['seconds']:.0f}",
+                _t(r["time_to_80C_s"]),
+                _t(r["time_to_100C_s"]),
+                r["T_max_C"],
+                r["tracking_all_rad_first_20s"],
+                r["tracking_neck_rad_first_20s"],
+                r["tracking_neck_rad"],
+                r["tau_sq_mean"],
+                r["falls"],
+            ]
+        )
+    pitch = out["protocol"]["neck_pitch_rad"]
+    text = format_table(
+        [
+            "policy",
+            "s",
+            "to 80 C (s)",
+            "to 100 C (s)",
+            "T max (C)",
+            "err all, 0-20 s (rad)",
+            "err neck, 0-20 s (rad)",
+            "err neck (rad)",
+            "mean tau^2",
+            "falls",
+        ],
+        rows,
+        title=f"Thermal reward: look up (neck pitch {pitch:.2f} rad), turn the head",
+    )
+    text += "\npaper: without the reward 100 C within 40 s (stopped); with it a slower rise"
+    if "long" in out:
+        r = out["long"]
+        text += "\n\n" + format_table(
+            [
+                "run",
+                "minutes",
+                "T final min (C)",
+                "err all (rad)",
+                "err neck (rad)",
+                "err pitch (rad)",
+                "T max (C)",
+                "falls",
+                "wall (s)",
+            ],
+            [
+                [
+                    f"thermal ({out['policies']['thermal']['label']})",
+                    r["minutes"],
+                    r["final_minute_T_C"],
+                    r["final_minute_tracking_all_rad"],
+                    r["final_minute_tracking_neck_rad"],
+                    r["final_minute_pitch_error_rad"],
+                    r["T_max_C"],
+                    r["falls"],
+                    r["wall_s"],
+                ],
+                [
+                    "paper (hardware, 1 h)",
+                    60,
+                    PAPER["hour_final_minute_T_C"],
+                    PAPER["hour_final_minute_tracking_rad"],
+                    "",
+                    "",
+                    "",
+                    "",
+                    "",
+                ],
+            ],
+            title="Long run, final minute",
+        )
+    return text
+
+
+def plot(out: dict, series: dict, path):
+    from olaf.eval import report
+
+    plt = report.pyplot()
+    rows = 4 if "long" in series else 3
+    fig, ax = plt.subplots(rows, 1, figsize=(9, 2.3 * rows), constrained_layout=True)
+    colors = {"thermal": "magenta", "baseline": "tab:blue"}
+    names = {"thermal": "with thermal reward", "baseline": "without"}
+    for key in ("baseline", "thermal"):
+        s = series[key]
+        ax[0].plot(s["t"], s["T"], color=colors[key], label=names[key])
+        ax[1].plot(s["t"], s["err_all"], color=colors[key])
+        ax[1].plot(s["t"], s["err_neck"], color=colors[key], ls=":", lw=1)
+        k = 25  # 0.5 s means: tau^2 ripples at the policy rate
+        m = len(s["tau_sq"]) // k * k
+        ax[2].plot(s["t"][:m:k], s["tau_sq"][:m].reshape(-1, k).mean(1), color=colors[key])
+    ax[0].axhline(80.0, color="k", lw=0.8, ls="--")
+    ax[0].axhline(STOP_C, color="r", lw=0.8, ls=":")
+    ax[0].set_ylabel("neck pitch T (°C)")
+    ax[0].legend(fontsize=8)
+    ax[1].set_ylabel("|q - q_hat| (rad)\nall (solid), neck (dotted)")
+    ax[2].set_ylabel("neck pitch tau² (N² m²)")
+    ax[2].set_xlabel("time (s)")
+    if "long" in series:
+        s = series["long"]
+        tm = s["t"] / 60.0
+        ax[3].plot(tm, s["T"], color="magenta", label="T neck pitch (°C)")
+        ax[3].axhline(
+            PAPER["hour_final_minute_T_C"],
+            color="k",
+            lw=0.8,
+            ls="--",
+            label="paper final minute 77.3 °C",
+        )
+        ax[3].set_ylabel("°C")
+        ax[3].set_xlabel("time (min)")
+        ax3 = ax[3].twinx()
+        ax3.plot(tm, s["err_neck"], color="tab:green", lw=0.7)
+        ax3.set_ylabel("neck err (rad)", color="tab:green")
+        ax[3].legend(fontsize=8, loc="lower right")
+        ax[3].set_title("Long run with the thermal reward", fontsize=9)
+    return report.save_figure(fig, path, "thermal_reward")
+
+
+def add_arguments(p) -> None:
+    p.add_argument(
+        "checkpoints",
+        nargs=2,
+        metavar="CKPT",
+        help="standing policies: without the thermal reward, then with it (the "
+        "configs decide when they differ in rewards.neck_temperature.weight)",
+    )
+    p.add_argument("--seconds", type=float, default=120.0, help="comparison length")
+    p.add_argument(
+        "--minutes",
+        type=float,
+        default=60.0,
+        help="long run with the thermal policy (0: skip); 1 h = 180k steps",
+    )
+    p.add_argument("--worlds", type=int, default=2)
+    p.add_argument("--pitch", type=float, default=-0.7, help="neck pitch command (rad), look up")
+    p.add_argument("--yaw-amplitude", type=float, default=0.6, help="rad")
+    p.add_argument("--yaw-period", type=float, default=20.0, help="s")
+    p.add_argument("--T0", type=float, default=45.0, help="neck start temperature (C)")

@@ -10,6 +10,11 @@ sim:
   njmax: null           # (an overflow raises and names the setting to raise)
   seed: 0
 
+reset:                  # start around the reference at a random phase
+  joint_pos_noise: 0.03 # rad
+  joint_vel_noise: 0.1  # rad/s
+  root_vel_noise: 0.05  # m/s, rad/s
+
 actions:
   scale_legs: 0.5       # rad per unit action around the default pose
   scale_neck: 0.5

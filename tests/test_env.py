@@ -1,11 +1,13 @@
 """The two tasks end to end on Warp's CPU device: shapes, resets, time-outs, randomization."""
 
+import dataclasses
+
 import pytest
 import torch
 
 from olaf.config import ConfigError
 from olaf.env import OlafEnv
-from olaf.tasks import load_task
+from olaf.tasks import ResetCfg, load_task
 
 NUM = 4
 
@@ -13,6 +15,9 @@ NUM = 4
 @pytest.fixture(scope="module", params=["olaf_stand", "olaf_walk"])
 def env(request):
     cfg = load_task(request.param, ["episode_length_s=1.0"])  # time-outs within the test
+    cfg = dataclasses.replace(
+        cfg, reset=ResetCfg(0.0, 0.0, 0.0)
+    )  # exact starts, unless a test adds noise
     return OlafEnv(cfg, num_envs=NUM, device="cpu")
 
 
@@ -55,6 +60,16 @@ def test_reset_starts_on_the_reference(env):
     assert err.abs().max().item() < 1e-4
 
 
+def test_reset_noise_starts_near_not_on_the_reference(env):
+    env.cfg = dataclasses.replace(env.cfg, reset=ResetCfg(0.03, 0.1, 0.05))
+    try:
+        env.reset_worlds(torch.arange(NUM))
+        err = env.tracking_error()
+        assert torch.all(err > 1e-3) and torch.all(err < 0.03)
+    finally:
+        env.cfg = dataclasses.replace(env.cfg, reset=ResetCfg(0.0, 0.0, 0.0))
+
+
 def test_randomization_stays_in_range_and_differs_between_worlds(env):
     env.reset_worlds(torch.arange(NUM))
     mu = env.privileged.friction
@@ -75,3 +90,17 @@ def test_a_reward_ablation_is_one_override():
     assert cfg.rewards["impact_reduction"].weight == 0.0
     with pytest.raises(ConfigError, match="did you mean: impact_reduction"):
         load_task("olaf_walk", ["rewards.impact_reductoin.weight=0"])
+
+
+def test_rough_terrain_gives_the_critic_real_heights():
+    cfg = load_task("olaf_stand", ["terrain.kind=rough", "terrain.roughness_m=0.03"])
+    env = OlafEnv(cfg, num_envs=2, device="cpu")
+    heights = env.terrain_height_samples()
+    assert heights.shape == (2, 27)  # 3 x 3 samples under the torso and each foot
+    # the torso stands ~0.4 m above uneven ground
+    assert torch.all(heights < -0.3) and heights.std() > 1e-3
+    for _ in range(25):
+        env.step(torch.zeros(2, env.num_actions))
+    assert torch.isfinite(env.obs["critic"]).all()
+    # the feet rest on the heightfield MuJoCo collides with, where height_at says it is
+    assert env.state.foot_height.abs().max().item() < 0.01

@@ -326,9 +326,9 @@ class OlafEnv:
             self.path_frame[env_ids], self.commands.command[env_ids], self.phase[env_ids]
         )
         qpos, qvel = self.reference_to_state(ref, self.path_frame[env_ids])
-        temperature = self.sim.views.temperature[
-            env_ids
-        ].clone()  # set by the initial_temperatures event
+        qpos, qvel = self._perturb_start(qpos, qvel)
+        # the initial_temperatures event wrote the start temperatures
+        temperature = self.sim.views.temperature[env_ids].clone()
         self.sim.reset(env_ids, qpos=qpos, qvel=qvel, temperature=temperature)
         self.actions.reset(env_ids)
         self.wrenches.reset(env_ids)
@@ -338,6 +338,24 @@ class OlafEnv:
         self.read_state()
         full = self.reference(self.path_frame, self.commands.command, self.phase)
         self.ref = full
+
+    def _perturb_start(self, qpos, qvel):
+        """Start around the reference, not exactly on it (``reset`` in the task config)."""
+        c, n = self.cfg.reset, qpos.shape[0]
+
+        def noise(k, amplitude):
+            return amplitude * (2 * torch.rand(n, k, device=self.device) - 1)
+
+        qpos = qpos.clone()
+        qvel = qvel.clone()
+        qpos[:, self.backbone_qpos] += noise(self.num_actions, c.joint_pos_noise)
+        qvel[:, self.backbone_dof_ids] += noise(self.num_actions, c.joint_vel_noise)
+        qvel[:, 0:6] += noise(6, c.root_vel_noise)
+        lo, hi = self.joint_limits[:, 0], self.joint_limits[:, 1]
+        qpos[:, self.backbone_qpos] = torch.maximum(
+            torch.minimum(qpos[:, self.backbone_qpos], hi), lo
+        )
+        return qpos, qvel
 
     def reference_to_state(self, ref, frame) -> tuple[torch.Tensor, torch.Tensor]:
         """MuJoCo qpos, qvel of the robot exactly on the reference (show joints at default)."""

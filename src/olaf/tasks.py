@@ -108,6 +108,15 @@ class SimCfg:
 
 
 @dataclass
+class ResetCfg:
+    """Episodes start around the reference at a random phase: uniform noise of these half-widths."""
+
+    joint_pos_noise: float = 0.03  # rad, backbone joints
+    joint_vel_noise: float = 0.1  # rad/s
+    root_vel_noise: float = 0.05  # m/s and rad/s, torso linear and angular velocity
+
+
+@dataclass
 class TaskCfg:
     name: str = ""
     kind: Literal["stand", "walk"] = "walk"
@@ -117,6 +126,7 @@ class TaskCfg:
     # Generator and path-frame parameters; defaults from robots/olaf/reference.yaml.
     reference: ReferenceParams = field(default_factory=load_reference_params)
     commands: CommandCfg = field(default_factory=CommandCfg)
+    reset: ResetCfg = field(default_factory=ResetCfg)
     actions: ActionCfg = field(default_factory=ActionCfg)
     thermal: ThermalCfg = field(default_factory=ThermalCfg)
     observations: dict[str, ObsGroupCfg] = field(default_factory=dict)

@@ -10,6 +10,7 @@ and impact accumulators, the kinematics refresh and the health check, captured a
 start from the standing keyframe settled for 0.1 s under PD; "full" keeps holding the pose, "bare"
 keeps the last (holding) torques, so both see the same contacts. Rates are summed over worlds:
 physics steps/s counts substeps (600 Hz), policy steps/s ``Simulator.step`` calls (50 Hz).
+"ref f ms" is one evaluation of the walking reference generator for the same worlds.
 """
 
 from __future__ import annotations
@@ -73,6 +74,11 @@ def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, u
         sim.step()
     full_s = _timed(sim, sim.step, steps)
     sim.check()  # raises if the run overflowed a buffer: the numbers would be meaningless
+    from olaf.reference import bench_generator
+
+    # The reference generator runs once per policy step beside the simulator step (issue: it must
+    # cost well under it); timed here at the same world count and device.
+    ref = bench_generator(num_worlds, "walk", device=sim.torch_device, repeats=max(steps, 5))
     graph_report = check_graph(sim, steps=2) if use_graph else None
 
     physics_steps = num_worlds * steps * sim.decimation
@@ -86,6 +92,8 @@ def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, u
         "full_policy_steps_per_s": num_worlds * steps / full_s,
         "full_ms_per_policy_step": 1e3 * full_s / steps,
         "pipeline_overhead": full_s / bare_s - 1.0,
+        "reference_ms": 1e3 * ref["seconds"],
+        "reference_over_step": 1e3 * ref["seconds"] / (1e3 * full_s / steps),
         "nconmax": sim.nconmax,
         "njmax": sim.njmax,
         "check_graph": graph_report,
@@ -96,7 +104,7 @@ def print_table(rows: list[dict], device: str) -> None:
     print(f"\nOlaf physics throughput on {device} (summed over worlds)")
     head = (
         f"{'worlds':>7} {'bare phys/s':>13} {'full phys/s':>13} {'policy/s':>11} "
-        f"{'ms/step':>9} {'overhead':>9}"
+        f"{'ms/step':>9} {'overhead':>9} {'ref f ms':>9}"
     )
     print(head)
     print("-" * len(head))
@@ -104,7 +112,8 @@ def print_table(rows: list[dict], device: str) -> None:
         print(
             f"{r['num_worlds']:>7d} {r['bare_physics_steps_per_s']:>13,.0f} "
             f"{r['full_physics_steps_per_s']:>13,.0f} {r['full_policy_steps_per_s']:>11,.0f} "
-            f"{r['full_ms_per_policy_step']:>9.2f} {100 * r['pipeline_overhead']:>8.1f}%"
+            f"{r['full_ms_per_policy_step']:>9.2f} {100 * r['pipeline_overhead']:>8.1f}% "
+            f"{r['reference_ms']:>9.3f}"
         )
 
 

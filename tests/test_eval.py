@@ -413,3 +413,19 @@ def test_exported_torchscript_policy_acts_like_its_checkpoint(tiny, tmp_path):
     scripted._bind(env)
     with torch.inference_mode():
         np.testing.assert_allclose(scripted.act(env.obs), ckpt.act(env.obs), atol=1e-5)
+
+
+def test_a_fall_does_not_cool_the_motors(tiny):
+    """After a fall the world restarts on the reference, its actuators as hot as they were."""
+    from olaf.eval.common import Policy, Recorder, rollout
+
+    policy = Policy(tiny["stand"])
+    env = policy.make_env(2, seconds=5.0, neck_T0=45.0)
+    env.sim.views.temperature[:] = 90.0  # hot motors; the reset event would restart them at 45
+    rec = Recorder()
+    rollout(
+        env, policy, 200, None, lambda e, term, trunc: rec.add(T=e.state.temperature, fell=term)
+    )
+    a = rec.arrays()
+    assert a["fell"].any()  # one-iteration policies fall within seconds
+    assert a["T"].min() > 80.0

@@ -10,8 +10,6 @@ robot has it). A fall (termination) is counted and the world restarts on the ref
 from __future__ import annotations
 
 import dataclasses
-import json
-import math
 import os
 import sys
 import time
@@ -184,33 +182,37 @@ def eval_task(
 
 
 class Recorder:
-    """Per-step host copies of named tensors, stacked to (T, N, ...) numpy arrays."""
+    """Per-step copies of named tensors, stacked to (T, N, ...) numpy arrays at the end. The
+    copies stay on the simulation device until then (no host sync per step on a GPU)."""
 
     def __init__(self):
         self.rows: dict[str, list] = {}
 
     def add(self, **values) -> None:
         for k, v in values.items():
-            self.rows.setdefault(k, []).append(
-                v.detach().to("cpu", copy=True) if torch.is_tensor(v) else torch.as_tensor(v)
-            )
+            self.rows.setdefault(k, []).append(v.detach().clone())
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {k: torch.stack(v).numpy() for k, v in self.rows.items()}
+        return {k: torch.stack(v).cpu().numpy() for k, v in self.rows.items()}
 
 
 def rollout(env, policy: Policy, steps: int, command=None, record=None, stop=None, name=""):
     """Run ``steps`` policy steps. ``command(t) -> g`` (g_t for all worlds, or None: the task's
     own random resampling); ``record(env, terminated, truncated)`` after each step; ``stop()``
-    ends early. Prints progress on long runs. Returns (steps done, wall seconds)."""
+    ends early. A world that falls restarts on the reference with the temperatures it had (a
+    fall does not cool the motors; the reset event would restart them cold). Prints progress on
+    long runs. Returns (steps done, wall seconds)."""
     ids = torch.arange(env.num_envs, device=env.device)
+    temperature = env.sim.views.temperature
     obs, t0, last_print, done = env.obs, time.time(), time.time(), 0
     with torch.inference_mode():
         for k in range(steps):
             if command is not None:
                 g = torch.as_tensor(command(k * env.dt), dtype=torch.float32, device=env.device)
                 env.commands.set(ids, g.expand(env.num_envs, -1))
+            before = temperature.clone()
             obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+            temperature.copy_(torch.where(terminated[:, None], before, temperature))
             if record is not None:
                 record(env, terminated, truncated)
             done = k + 1
@@ -257,25 +259,3 @@ def classify(policies: list[Policy], is_variant, what: str) -> tuple[Policy, Pol
         f"note: the configs do not tell which policy is {what}; taking the first", file=sys.stderr
     )
     return a, b
-
-
-def deg(x):
-    return np.degrees(x)
-
-
-def mean_std(x) -> tuple[float, float]:
-    x = np.asarray(x, dtype=np.float64)
-    if x.size == 0:
-        return math.nan, math.nan
-    return float(x.mean()), float(x.std())
-
-
-def save_arrays(path: str | Path | None, **arrays) -> None:
-    """Optional raw time series next to the JSON (npz)."""
-    if path:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, **arrays)
-
-
-def policy_summary(policies: list[Policy]) -> str:
-    return json.dumps([p.describe() for p in policies])

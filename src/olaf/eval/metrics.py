@@ -140,14 +140,14 @@ def touchdowns(contact: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, ...]
 def touchdown_speeds(
     foot_vz: np.ndarray, foot_dvz_sq: np.ndarray, contact: np.ndarray, valid: np.ndarray
 ) -> dict:
-    """Per touchdown: the sole's downward speed just before contact (the most negative end-of-
-    step vz over the two steps before, at 50 Hz) and the impact's velocity change
-    sqrt(sum dv_z^2) over the touchdown step and the next (600 Hz substeps)."""
+    """Per touchdown: the sole's downward speed just before contact (its vz at the end of the
+    last policy step before the one in which contact begins: at most 20 ms before contact) and
+    the impact's velocity change sqrt(sum dv_z^2) over the touchdown step and the next (600 Hz
+    substeps)."""
     t, n, f = touchdowns(contact, valid)
-    keep = (t >= 2) & (t + 1 < len(foot_vz))
+    keep = t + 1 < len(foot_vz)
     t, n, f = t[keep], n[keep], f[keep]
-    before = np.minimum(foot_vz[t - 1, n, f], foot_vz[t - 2, n, f])
-    speed = np.maximum(-before, 0.0)
+    speed = np.maximum(-foot_vz[t - 1, n, f], 0.0)
     dv = np.sqrt(foot_dvz_sq[t, n, f] + foot_dvz_sq[t + 1, n, f])
     return {
         "touchdowns": int(len(t)),

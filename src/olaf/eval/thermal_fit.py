@@ -518,6 +518,8 @@ def run(args) -> dict:
             "validation_csv": str(val_csv),
             "torque_source": "MuJoCo inverse dynamics of scripted head motions (neck pitch)",
         }
+        if args.repeats > 1:
+            result["demo"]["repeats"] = demo_repeats(args)
     else:
         if not args.log:
             raise SystemExit("thermal-fit: give a log CSV or --demo")
@@ -544,12 +546,35 @@ def run(args) -> dict:
         result["table_I_on_this_validation"] = {k: v[k] for k in ("mae_C", "rmse_C")}
 
     print(table(result))
+    if "repeats" in result.get("demo", {}):
+        r = result["demo"]["repeats"]
+        mae = np.array(r["mae_C"])
+        print(
+            f"output-error fit over {len(mae)} demo seeds: validation MAE {mae.mean():.2f} ± "
+            f"{mae.std():.2f} C (min {mae.min():.2f}, max {mae.max():.2f})"
+        )
     report.write_json(result, args.json)
     if not args.no_figure:
         fig_path = plot(result, fit_log, val_log, truth, methods[0], args.figure)
         result["figure"] = str(fig_path)
         print(f"figure: {fig_path}")
     return result
+
+
+def demo_repeats(args) -> dict:
+    """The demo with other head-motion and noise seeds: how much the MAE depends on the log."""
+    from olaf.robot import load_robot
+
+    robot = load_robot()
+    out = {"seeds": [], "mae_C": [], "alpha": [], "beta": [], "T_ambient": []}
+    for seed in range(args.seed, args.seed + args.repeats):
+        logs = demo_logs(seed, args.fit_minutes, args.validation_minutes, robot=robot)
+        params, _ = fit(logs["fit"], "output")
+        out["seeds"].append(seed)
+        out["mae_C"].append(validate(params, logs["validation"])["mae_C"])
+        for k in ("alpha", "beta", "T_ambient"):
+            out[k].append(getattr(params, k))
+    return out
 
 
 def _minutes(log: ThermalLog) -> float:
@@ -615,10 +640,17 @@ def plot(result, fit_log, val_log, truth, method, path):
     if val_log is not None:
         v = validate(params, val_log)
         tm = (v["time_s"] - v["time_s"][0]) / 60.0
-        ax[0].plot(tm, v["measured"], color="tab:green", lw=1.0, label="measured (1 °C steps)")
-        ax[0].plot(tm, v["predicted"], color="magenta", lw=1.3, label="predicted")
+        ax[0].plot(
+            tm,
+            v["measured"],
+            color="tab:green",
+            lw=0.8,
+            drawstyle="steps-post",
+            label="measured (whole degrees)",
+        )
         if truth is not None:
-            ax[0].plot(tm, truth, color="0.5", lw=0.6, label="true winding (plant)")
+            ax[0].plot(tm, truth, color="0.3", lw=0.6, label="true winding (plant)")
+        ax[0].plot(tm, v["predicted"], color="magenta", lw=1.3, label="predicted")
         ax[0].set_title(
             f"Validation on an unseen {_minutes(val_log):.0f} min log: MAE {v['mae_C']:.2f} °C "
             f"(paper: {PAPER['validation_mae_C']} °C)"
@@ -675,4 +707,10 @@ def add_arguments(p) -> None:
     p.add_argument("--fit-minutes", type=float, default=20.0)
     p.add_argument("--validation-minutes", type=float, default=10.0)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--repeats",
+        type=int,
+        default=1,
+        help="--demo: also fit this many seeds (from --seed) and report the spread",
+    )
     p.add_argument("--log-dir", default="runs/eval", help="where --demo writes its CSV logs")

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from olaf.eval import metrics
-from olaf.eval.common import Policy, Recorder, eval_task, rollout  # noqa: F401
+from olaf.eval.common import Policy, Recorder, rollout
 from olaf.managers.command import VELOCITY
 
 PAPER = {"stand": (3.87, 2.40), "walk": (4.02, 2.01)}  # deg, mean +- std, hardware

@@ -20,12 +20,12 @@ import sys
 
 os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 
-EXPERIMENTS = {
-    "tracking": "olaf.eval.tracking",
-    "thermal-fit": "olaf.eval.thermal_fit",
-    "thermal-reward": "olaf.eval.thermal_reward",
-    "impact": "olaf.eval.impact",
-    "heel-toe": "olaf.eval.heel_toe",
+EXPERIMENTS = {  # name: (module, one line)
+    "tracking": ("olaf.eval.tracking", "joint-tracking error, falls, velocity, pushes"),
+    "thermal-fit": ("olaf.eval.thermal_fit", "fit (alpha, beta, T_ambient) from a log; --demo"),
+    "thermal-reward": ("olaf.eval.thermal_reward", "neck temperature with/without the reward"),
+    "impact": ("olaf.eval.impact", "swing profiles, touchdown speed, sound proxy"),
+    "heel-toe": ("olaf.eval.heel_toe", "flat-foot vs heel-toe: tracking, sole pitch"),
 }
 
 
@@ -39,12 +39,12 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = p.add_subparsers(dest="experiment", required=True, metavar="experiment")
-    for name, module in EXPERIMENTS.items():
+    for name, (module, summary) in EXPERIMENTS.items():
         mod = importlib.import_module(module)
         doc = (mod.__doc__ or "").strip()
         sp = sub.add_parser(
             name,
-            help=doc.splitlines()[0] if doc else name,
+            help=summary,
             description=doc,
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )

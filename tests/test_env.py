@@ -104,3 +104,22 @@ def test_rough_terrain_gives_the_critic_real_heights():
     assert torch.isfinite(env.obs["critic"]).all()
     # the feet rest on the heightfield MuJoCo collides with, where height_at says it is
     assert env.state.foot_height.abs().max().item() < 0.01
+
+
+def test_a_diverged_world_ends_with_zero_reward_not_nan(env):
+    env.reset_worlds(torch.arange(NUM))
+    env.sim.views.qvel[3, 7] = float("nan")
+    _, reward, terminated, _, _ = env.step(torch.zeros(NUM, env.num_actions))
+    assert terminated[3] and reward[3] == 0.0
+    assert torch.isfinite(reward).all() and torch.isfinite(env.rewards.episode_sums).all()
+
+
+def test_after_a_reset_the_action_history_is_the_held_start_pose(env):
+    env.reset_worlds(torch.arange(NUM))
+    held = env.q_default + env.action_scale * env.actions.previous
+    torch.testing.assert_close(held, env.sim.views.q_target, atol=1e-5, rtol=0)
+    # so a policy that keeps holding the start pose pays no action-rate penalty
+    from olaf.terms import rewards as R
+
+    env.actions.push(env.actions.current.clone())
+    assert torch.all(R.leg_action_rate(env) == 0.0)

@@ -77,16 +77,19 @@ class ActionHistory:
         self.previous.copy_(self.current)
         self.current.copy_(action)
 
-    def reset(self, env_ids) -> None:
+    def reset(self, env_ids, held: torch.Tensor | float = 0.0) -> None:
+        """As if ``held`` (the action that gives the targets the actuators now hold) had been
+        applied for the last three steps."""
         for a in (self.current, self.previous, self.before_previous):
-            a[env_ids] = 0.0
+            a[env_ids] = held
 
 
 class Wrenches:
     """External forces: a short push on the torso and small persistent disturbances."""
 
     def __init__(self, robot: Robot, n: int, device):
-        self.disturbance_bodies = robot.body_ids(["torso", "head", "left_foot", "right_foot"])
+        names = ["torso", "head", "left_foot", "right_foot"]
+        self.disturbance_bodies = torch.tensor(robot.body_ids(names), device=device)
         self.push = torch.zeros(n, 6, device=device)
         self.push_time_left = torch.zeros(n, device=device)
         self.disturbance = torch.zeros(n, len(self.disturbance_bodies), 6, device=device)
@@ -174,6 +177,13 @@ class OlafEnv:
             [r.floor_geom_id, *r.foot_geom_ids("left"), *r.foot_geom_ids("right")], device=dev
         )
         self.torso_body = r.body_id("torso")
+        # critic scale of the torso wrench: pushes are ~100 N and ~10 N m
+        self._wrench_scale = torch.tensor([100.0] * 3 + [10.0] * 3, device=dev)
+        # The thermal CBF's dT/dt comes from the nominal model (Table I), whatever the
+        # randomized plant of a world: gamma_T = 0.312 is feasible at the 85 degC clip for it.
+        self.thermal_model = {
+            k: self.sim.field_default(f"thermal_{k}") for k in ("alpha", "beta", "T_ambient")
+        }
 
         self.reference = build_generator(r, cfg.kind, cfg.reference, device=dev)
         self.commands = CommandManager(cfg.commands, cfg.kind, self.num_envs, dev)
@@ -209,9 +219,7 @@ class OlafEnv:
             self.sim.set_external_wrench(
                 self.wrenches.disturbance_bodies, wrench[..., :3], wrench[..., 3:]
             )
-            self.privileged.torso_wrench = wrench[:, 0] / wrench.new_tensor(
-                [100, 100, 100, 10, 10, 10]
-            )
+            self.privileged.torso_wrench = wrench[:, 0] / self._wrench_scale
         with timer("physics"):
             self.sim.step(self.q_default + self.action_scale * a)
             self.episode_step += 1
@@ -226,7 +234,8 @@ class OlafEnv:
 
         with timer("terminations_rewards"):
             terminated, truncated = self.terminations.compute()
-            reward = self.rewards.compute()
+            # a diverged world's state is garbage: it ends, and its reward is 0, never NaN
+            reward = self.rewards.compute(valid=~self.sim.views.diverged)
             done = terminated | truncated
             self.extras = {"log": {}, "time_outs": truncated}
         with timer("resets"):
@@ -267,7 +276,7 @@ class OlafEnv:
         )
 
     def read_state(self) -> None:
-        v, acc, p = self.sim.views, self.sim.accum, self.sim.pipeline.params
+        v, acc = self.sim.views, self.sim.accum
         pos, quat = v.qpos[:, 0:3], v.qpos[:, 3:7]
         lin_w = v.qvel[:, 0:3]
         ang_b = v.qvel[:, 3:6]  # MuJoCo's free joint: angular velocity in the body frame
@@ -277,10 +286,8 @@ class OlafEnv:
         lo, hi = self.cfg.thermal.clip
         temperature = v.temperature
         t_clip = temperature.clamp(lo, hi)
-        rate_clip = (
-            -p["thermal_alpha"] * (t_clip - p["thermal_T_ambient"])
-            + p["thermal_beta"] * acc.torque_sq_mean
-        )
+        th = self.thermal_model
+        rate_clip = -th["alpha"] * (t_clip - th["T_ambient"]) + th["beta"] * acc.torque_sq_mean
         feet = v.site_xpos[:, self.foot_sites]
         self.state = RobotState(
             torso_pos_w=pos,
@@ -330,7 +337,9 @@ class OlafEnv:
         # the initial_temperatures event wrote the start temperatures
         temperature = self.sim.views.temperature[env_ids].clone()
         self.sim.reset(env_ids, qpos=qpos, qvel=qvel, temperature=temperature)
-        self.actions.reset(env_ids)
+        # the actuators hold the start pose: that is the action history the policy sees
+        held = (qpos[:, self.backbone_qpos] - self.q_default) / self.action_scale
+        self.actions.reset(env_ids, held)
         self.wrenches.reset(env_ids)
         self.events.reset_clocks(env_ids)
         self.episode_step[env_ids] = 0

@@ -28,7 +28,8 @@ def quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 
 def quat_conj(q: torch.Tensor) -> torch.Tensor:
-    return q * q.new_tensor([1.0, -1.0, -1.0, -1.0])
+    # no new_tensor([1, -1, -1, -1]): a host-to-device copy each call would sync the GPU
+    return torch.cat((q[..., :1], -q[..., 1:]), dim=-1)
 
 
 def quat_from_yaw(yaw: torch.Tensor) -> torch.Tensor:

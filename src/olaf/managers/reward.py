@@ -31,14 +31,18 @@ class RewardManager:
             self.weights.append(float(term.weight))
             self._terms.append((fn, dict(term.params)))
         n = env.num_envs
+        self._weights = torch.tensor(self.weights, device=env.device) * self.dt
         self.episode_sums = torch.zeros(n, len(self.names), device=env.device)
         self.last_terms = torch.zeros(n, len(self.names), device=env.device)  # unweighted, per step
 
-    def compute(self) -> torch.Tensor:
+    def compute(self, valid: torch.Tensor | None = None) -> torch.Tensor:
+        """Weighted sum per world; worlds not ``valid`` (diverged physics) get 0, not NaN."""
         env = self.env
         for i, (fn, params) in enumerate(self._terms):
             self.last_terms[:, i] = fn(env, **params)
-        weighted = self.last_terms * self.last_terms.new_tensor(self.weights) * self.dt
+        if valid is not None:
+            self.last_terms.copy_(torch.where(valid[:, None], self.last_terms, 0.0))
+        weighted = self.last_terms * self._weights
         self.episode_sums += weighted
         return weighted.sum(dim=1)
 

@@ -8,6 +8,8 @@ runs away from a robot that lags. All functions are batched over worlds (tensors
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from olaf.reference.params import PathFrameParams
@@ -47,9 +49,7 @@ def converge_standing(
     time_constant: float,
 ) -> torch.Tensor:
     """First-order convergence toward (target_xy, target_yaw) with the given time constant."""
-    alpha = 1.0 - torch.exp(
-        torch.tensor(-dt / time_constant, dtype=state.dtype, device=state.device)
-    )
+    alpha = 1.0 - math.exp(-dt / time_constant)
     xy = state[:, :2] + alpha * (target_xy - state[:, :2])
     yaw = state[:, 2] + alpha * wrap_angle(target_yaw - state[:, 2])
     return torch.cat((xy, wrap_angle(yaw)[:, None]), 1)

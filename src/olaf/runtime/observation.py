@@ -108,6 +108,8 @@ class MujocoEnvView:
         self.sim = SimpleNamespace(
             views=views, accum=accum, pipeline=SimpleNamespace(params=actuators.pipeline.params)
         )
+        p = actuators.pipeline.params  # nominal: the runtime does not randomize
+        self.thermal_model = {k: p[f"thermal_{k}"][0] for k in ("alpha", "beta", "T_ambient")}
         policy_group = dataclasses.replace(task_cfg.observations["policy"], noise=False)
         self._data = None
         self.state = None

@@ -138,3 +138,20 @@ def test_metadata_describes_joints_gains_and_observations(exported, robot):
     from olaf.rl.export import read_torchscript
 
     assert read_torchscript(files["torchscript"])[1] == meta
+
+
+def test_the_export_carries_the_task_config_it_was_trained_with(exported):
+    """The runtime rebuilds the observation from it: an override at training time (a thermal
+    clip, a reference parameter) must reach the deployment, not today's YAML."""
+    from types import SimpleNamespace
+
+    from olaf.config import to_dict
+    from olaf.rl.export import read_onnx_metadata
+    from olaf.runtime.loop import task_config_of
+
+    _, infos, files = exported
+    meta = read_onnx_metadata(files["onnx"])
+    assert meta["task_config"] == infos["config"]["task"]
+    policy = SimpleNamespace(metadata=SimpleNamespace(raw=meta, task=meta["task"]))
+    cfg = task_config_of(policy)
+    assert to_dict(cfg) == infos["config"]["task"]

@@ -34,7 +34,14 @@ def trained_run(tmp_path_factory, task: str) -> Path:
     root = tmp_path_factory.getbasetemp() / "olaf_rl_runs"
     marker = root / f"{task}.run"
     if not marker.exists():
-        out = run("train.py", f"task={task}", "runner.max_iterations=2", f"log_root={root}", *SMALL)
+        out = run(
+            "train.py",
+            f"task={task}",
+            "runner.max_iterations=2",
+            "runner.save_interval=1",
+            f"log_root={root}",
+            *SMALL,
+        )
         assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
         (run_dir,) = (root / task).iterdir()
         marker.write_text(f"{run_dir}\n{out.stdout}")
@@ -80,7 +87,7 @@ def test_two_iterations_make_a_complete_run_directory(tmp_path_factory, task):
     assert cfg["train"]["actor"]["hidden_dims"] == [512, 512, 512]
     assert cfg["train"]["ppo"]["entropy_coef"] == 0.0 and cfg["train"]["ppo"]["desired_kl"] == 0.01
 
-    # Checkpoints: at the interval (after the first iteration) and at the end; none half-written.
+    # Checkpoints: every save_interval (1) iterations, named by iterations done; none half-written.
     assert sorted(p.name for p in run_dir.glob("model_*")) == ["model_1.pt", "model_2.pt"]
     data = load(run_dir / "model_2.pt")
     assert data["iter"] == 1 and data["infos"]["task"] == task

@@ -82,10 +82,14 @@ def checkpoint_infos(env, task_cfg, train_cfg) -> dict:
 
 
 def save_atomic(obj, path: str | Path) -> Path:
-    """torch.save to a temporary file, then rename: a crash never leaves half a checkpoint."""
+    """torch.save to a temporary file, flushed to disk, then rename: neither a crash nor a power
+    cut leaves half a checkpoint under the final name."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
+    with open(tmp, "wb") as f:
+        torch.save(obj, f)
+        f.flush()
+        os.fsync(f.fileno())
     os.replace(tmp, path)
     return path
 

@@ -90,6 +90,7 @@ def policy_metadata(infos: dict, actor) -> dict:
     has_norm = not isinstance(norm, nn.Identity)
     return {
         "task": infos["task"],
+        "task_config": task_cfg,  # as trained: the runtime rebuilds its observation from it
         "kind": infos["kind"],
         "code_revision": infos["code_revision"],
         "layout_hash": infos["layout_hash"],

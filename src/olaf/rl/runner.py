@@ -216,9 +216,20 @@ class OlafRunner(OnPolicyRunner):
         }
         init_distributed(self.device)
 
-    def save(self, path: str | None = None, infos: dict | None = None) -> Path | None:
-        """Write ``model_<iterations done>.pt`` atomically (rank 0 only; ``path`` is ignored)."""
+    def save(
+        self, path: str | None = None, infos: dict | None = None, force: bool = False
+    ) -> Path | None:
+        """Write ``model_<iterations done>.pt`` atomically (rank 0 only; ``path`` is ignored).
+
+        rsl-rl asks after 0-based iteration ``it`` when ``it % save_interval == 0``; we keep
+        multiples of ``save_interval`` iterations done (model_500, model_1000, ...) and the
+        last one, so the numbers in the docs and the intervals mean what they say.
+        """
         if self.log_path is None or self.current_learning_iteration is None:
+            return None
+        done = self.current_learning_iteration + 1
+        due = done % self.cfg["save_interval"] == 0 or done == getattr(self, "_last_done", None)
+        if not (due or force):
             return None
         data = self.alg.save()
         data["iter"] = self.current_learning_iteration  # rsl-rl's 0-based index of the last one
@@ -250,6 +261,7 @@ class OlafRunner(OnPolicyRunner):
         remaining = total_iterations - self.iterations_done
         if remaining <= 0:
             return "done"
+        self._last_done = total_iterations
         OlafLogger.stop_requested = False
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
 
@@ -271,12 +283,11 @@ class OlafRunner(OnPolicyRunner):
         for s in previous:
             signal.signal(s, request_stop)
         try:
-            self.learn(
-                remaining, init_at_random_ep_len=init_at_random_ep_len and self.iterations_done == 0
-            )
+            # A resumed run starts fresh worlds too: spread their time-outs again.
+            self.learn(remaining, init_at_random_ep_len=init_at_random_ep_len)
             return "done"
         except StopTraining:
-            self.save()
+            self.save(force=True)
             return "stopped"
         finally:
             for s, handler in previous.items():

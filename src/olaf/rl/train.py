@@ -33,6 +33,7 @@ from olaf.rl.checkpoint import (
     check_compatible,
     checkpoint_infos,
     load_checkpoint,
+    newest_checkpoint,
     run_dir_of,
 )
 from olaf.tasks import TaskCfg, available_tasks, load_task
@@ -176,6 +177,13 @@ def main(argv: list[str]) -> int:
     infos = checkpoint_infos(env, task_cfg, train)
     if resume is not None:
         check_compatible(resume[0], resume[1], task_cfg.name, infos["obs_layout"], env.num_actions)
+        newest = newest_checkpoint(run_dir_of(resume[0]))
+        if newest is not None and newest.resolve() != resume[0].resolve():
+            # resuming an older checkpoint in place would overwrite the later ones
+            raise CheckpointError(
+                f"{resume[0].name} is not the newest checkpoint of its run ({newest.name} is); "
+                "resume that, or copy the older one into a new directory first"
+            )
 
     run_dir = None
     if main_rank:

@@ -9,6 +9,7 @@ A kind without a file runs on the PD-on-reference stand-in, which only holds Ola
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -20,7 +21,9 @@ def _policy_files(paths: list[str]) -> list[Path]:
     out = []
     for p in map(Path, paths):
         if p.is_dir():
-            found = sorted(p.glob("*.onnx")) or sorted(p.glob("*.pt"))
+            # ONNX where onnxruntime is installed, else the TorchScript twin of the export
+            onnx = sorted(p.glob("*.onnx")) if importlib.util.find_spec("onnxruntime") else []
+            found = onnx or sorted(p.glob("*.pt"))
             if not found:
                 raise PolicyError(f"{p}: no policy.onnx or policy.pt inside")
             out += found

@@ -27,6 +27,7 @@ import numpy as np
 import torch
 
 from olaf.actuators import MujocoActuators
+from olaf.config import from_dict
 from olaf.managers.command import COMMAND_NAMES
 from olaf.reference import build_generator
 from olaf.robot import load_robot
@@ -50,9 +51,17 @@ from olaf.runtime.switching import (
     plan_switch,
     rates_for,
 )
-from olaf.tasks import load_task
+from olaf.tasks import TaskCfg, load_task
 
 TASKS = {"stand": "olaf_stand", "walk": "olaf_walk"}
+
+
+def task_config_of(policy) -> TaskCfg:
+    """The task config a policy was trained with (exports carry it), else the task's YAML."""
+    stored = policy.metadata.raw.get("task_config")
+    if stored is None:
+        return load_task(policy.metadata.task)
+    return from_dict(TaskCfg, stored)
 
 
 @dataclass
@@ -159,7 +168,7 @@ class Runtime:
         for kind, p in policies.items():
             if p.kind != kind:
                 raise PolicyError(f"a {p.kind} policy was given as the {kind} policy")
-            self.tasks[kind] = load_task(p.metadata.task)
+            self.tasks[kind] = task_config_of(p)
         self.dt = self.tasks["stand"].sim.decimation * self.model.opt.timestep
         self.actuators = MujocoActuators(robot, self.model)
         self.generators = {

@@ -3,9 +3,43 @@
 A test that changes a shared simulator puts it back (see ``fresh_sim2`` in test_sim.py).
 """
 
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 
 from olaf.robot import load_robot
+
+REPO = Path(__file__).resolve().parents[1]
+SMALL = ["sim.num_envs_cpu=4", "seed=0"]  # 4 worlds; the paper's 3 x 512 networks
+
+
+def run(script: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """One of the repo's scripts (train.py, play.py) in a subprocess, as a user runs it."""
+    cmd = [sys.executable, str(REPO / script), *args]
+    return subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout)
+
+
+def trained_run(tmp_path_factory, task: str) -> tuple[Path, str]:
+    """The session's 2-iteration run of ``task`` (a checkpoint after each iteration) and its
+    console output; made once, shared by the training, play and export tests."""
+    root = tmp_path_factory.getbasetemp() / "olaf_rl_runs"
+    marker = root / f"{task}.run"
+    if not marker.exists():
+        out = run(
+            "train.py",
+            f"task={task}",
+            "runner.max_iterations=2",
+            "runner.save_interval=1",
+            f"log_root={root}",
+            *SMALL,
+        )
+        assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
+        (run_dir,) = (root / task).iterdir()
+        marker.write_text(f"{run_dir}\n{out.stdout}")
+    run_dir, stdout = marker.read_text().split("\n", 1)
+    return Path(run_dir), stdout
 
 
 @pytest.fixture(scope="session")

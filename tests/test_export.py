@@ -3,32 +3,11 @@ observation normalizer folded in and the metadata a deployment needs."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
+from conftest import trained_run
 from tensordict import TensorDict
-
-REPO = Path(__file__).resolve().parents[1]
-SMALL = ["sim.num_envs_cpu=4", "seed=0"]
-
-
-def trained_run(tmp_path_factory, task: str) -> Path:
-    """The session's 2-iteration run of ``task`` (shared with test_train.py, test_play.py)."""
-    root = tmp_path_factory.getbasetemp() / "olaf_rl_runs"
-    marker = root / f"{task}.run"
-    if not marker.exists():
-        cmd = [sys.executable, str(REPO / "train.py"), f"task={task}", "runner.max_iterations=2"]
-        out = subprocess.run(
-            [*cmd, f"log_root={root}", *SMALL], cwd=REPO, capture_output=True, text=True
-        )
-        assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
-        (run_dir,) = (root / task).iterdir()
-        marker.write_text(f"{run_dir}\n{out.stdout}")
-    return Path(marker.read_text().split("\n", 1)[0])
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +18,7 @@ def exported(tmp_path_factory):
     from olaf.rl.export import export_policy, make_actor
     from olaf.train_cfg import TrainCfg
 
-    run_dir = trained_run(tmp_path_factory, "olaf_walk")
+    run_dir, _ = trained_run(tmp_path_factory, "olaf_walk")
     _, data = load_checkpoint(run_dir / "model_2.pt")
     infos = data["infos"]
     dim = sum(n for _, n in infos["obs_layout"]["policy"])

@@ -4,33 +4,13 @@ series to a rerun file, exports the policy; refuses checkpoints that do not fit.
 from __future__ import annotations
 
 import subprocess
-import sys
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-
-REPO = Path(__file__).resolve().parents[1]
-SMALL = ["sim.num_envs_cpu=4", "seed=0"]
-
-
-def run(script: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, str(REPO / script), *args]
-    return subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout)
-
-
-def trained_run(tmp_path_factory, task: str) -> Path:
-    """The session's 2-iteration run of ``task`` (shared with test_train.py, test_export.py)."""
-    root = tmp_path_factory.getbasetemp() / "olaf_rl_runs"
-    marker = root / f"{task}.run"
-    if not marker.exists():
-        out = run("train.py", f"task={task}", "runner.max_iterations=2", f"log_root={root}", *SMALL)
-        assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
-        (run_dir,) = (root / task).iterdir()
-        marker.write_text(f"{run_dir}\n{out.stdout}")
-    return Path(marker.read_text().split("\n", 1)[0])
+from conftest import run, trained_run
 
 
 def rrd_columns(path: Path) -> dict[str, dict[str, list]]:
@@ -105,7 +85,7 @@ def test_geoms_are_drawn_where_mujoco_puts_them(robot):
 
 
 def test_play_logs_robot_ghost_and_time_series(tmp_path_factory, tmp_path):
-    run_dir = trained_run(tmp_path_factory, "olaf_walk")
+    run_dir, _ = trained_run(tmp_path_factory, "olaf_walk")
     out_file = tmp_path / "walk.rrd"
     out = run(
         "play.py", str(run_dir / "model_2.pt"), "--worlds", "2", "--seconds", "1",
@@ -167,7 +147,7 @@ def assert_one_line_error(out: subprocess.CompletedProcess, *needles: str) -> No
 
 def test_play_refuses_missing_other_task_and_changed_layout(tmp_path_factory, tmp_path):
     assert_one_line_error(run("play.py", str(tmp_path / "missing.pt")), "checkpoint not found")
-    stand = trained_run(tmp_path_factory, "olaf_stand")
+    stand, _ = trained_run(tmp_path_factory, "olaf_stand")
     assert_one_line_error(
         run("play.py", str(stand), "task=olaf_walk"), "trained on task 'olaf_stand'"
     )

@@ -19,34 +19,7 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
-
-REPO = Path(__file__).resolve().parents[1]
-SMALL = ["sim.num_envs_cpu=4", "seed=0"]  # 4 worlds; the paper's 3 x 512 networks
-
-
-def run(script: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, str(REPO / script), *args]
-    return subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=timeout)
-
-
-def trained_run(tmp_path_factory, task: str) -> Path:
-    """A 2-iteration run of ``task`` (made once per test session)."""
-    root = tmp_path_factory.getbasetemp() / "olaf_rl_runs"
-    marker = root / f"{task}.run"
-    if not marker.exists():
-        out = run(
-            "train.py",
-            f"task={task}",
-            "runner.max_iterations=2",
-            "runner.save_interval=1",
-            f"log_root={root}",
-            *SMALL,
-        )
-        assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
-        (run_dir,) = (root / task).iterdir()
-        marker.write_text(f"{run_dir}\n{out.stdout}")
-    run_dir, stdout = marker.read_text().split("\n", 1)
-    return Path(run_dir), stdout
+from conftest import REPO, SMALL, run, trained_run
 
 
 def assert_one_line_error(out: subprocess.CompletedProcess, *needles: str) -> str:

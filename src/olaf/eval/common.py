@@ -212,7 +212,11 @@ def rollout(env, policy: Policy, steps: int, command=None, record=None, stop=Non
                 env.commands.set(ids, g.expand(env.num_envs, -1))
             before = temperature.clone()
             obs, _, terminated, truncated, _ = env.step(policy.act(obs))
-            temperature.copy_(torch.where(terminated[:, None], before, temperature))
+            if terminated.any():
+                temperature.copy_(torch.where(terminated[:, None], before, temperature))
+                # the policy's next input must see the hot motors too, not the reset's
+                env.read_state()
+                obs = env.obs = env.observations.compute()
             if record is not None:
                 record(env, terminated, truncated)
             done = k + 1

@@ -31,19 +31,10 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from olaf.robot import GROUPS
+
 # Functional joints (robot.groups["show"]) and the actuator driving each, in the same order.
-SHOW_JOINTS = (
-    "left_shoulder_swing",
-    "left_shoulder_pitch",
-    "right_shoulder_swing",
-    "right_shoulder_pitch",
-    "jaw",
-    "eyebrow",
-    "left_eye_yaw",
-    "right_eye_yaw",
-    "eye_pitch",
-    "eyelid",
-)
+SHOW_JOINTS = GROUPS["show"]
 SHOW_ACTUATORS = (
     "left_arm_1",
     "left_arm_2",

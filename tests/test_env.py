@@ -123,3 +123,24 @@ def test_after_a_reset_the_action_history_is_the_held_start_pose(env):
 
     env.actions.push(env.actions.current.clone())
     assert torch.all(R.leg_action_rate(env) == 0.0)
+
+
+def test_commands_stay_in_range_and_are_resampled_when_their_hold_runs_out():
+    from olaf.managers.command import CommandManager
+
+    cfg = load_task("olaf_walk").commands
+    m = CommandManager(cfg, "walk", 64, "cpu")
+    m.sample(torch.arange(64))
+    before = m.command.clone()
+    m.time_left[:32] = 0.01  # due within the next step
+    m.time_left[32:] = 100.0
+    m.step(0.02)
+    changed = (m.command != before).any(dim=1)
+    assert changed[:32].all() and not changed[32:].any()
+    assert torch.all(m.command >= m.low) and torch.all(m.command <= m.high)
+    lo, hi = cfg.resample_s
+    assert torch.all((m.time_left[:32] >= lo) & (m.time_left[:32] <= hi))
+    # scripted commands are held until told otherwise
+    m.set(torch.arange(64), torch.zeros(64, m.dim))
+    m.step(1e6)
+    assert torch.all(m.command == 0)

@@ -45,21 +45,29 @@ class CommandManager:
     def dim(self) -> int:
         return len(self.names)
 
-    def sample(self, env_ids: torch.Tensor) -> None:
-        n = len(env_ids)
+    def _draw(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """n fresh commands, uniform over the ranges (zero velocity with zero_probability), and
+        their hold times."""
         g = self.low + (self.high - self.low) * torch.rand(n, self.dim, device=self.device)
         if self.kind == "walk" and self.cfg.zero_probability > 0:
             still = torch.rand(n, device=self.device) < self.cfg.zero_probability
             g[:, VELOCITY] = torch.where(still[:, None], 0.0, g[:, VELOCITY])
-        self.command[env_ids] = g
         lo, hi = self.cfg.resample_s
-        self.time_left[env_ids] = lo + (hi - lo) * torch.rand(n, device=self.device)
+        return g, lo + (hi - lo) * torch.rand(n, device=self.device)
+
+    def sample(self, env_ids: torch.Tensor) -> None:
+        g, hold = self._draw(len(env_ids))
+        self.command[env_ids] = g
+        self.time_left[env_ids] = hold
 
     def step(self, dt: float) -> None:
+        """Resample the worlds whose hold ran out. Drawn for all worlds and selected with a mask:
+        no host synchronisation in the step (a draw is cheap; a nonzero() would stall the GPU)."""
         self.time_left -= dt
-        due = (self.time_left <= 0).nonzero().squeeze(-1)
-        if len(due):
-            self.sample(due)
+        due = self.time_left <= 0
+        g, hold = self._draw(self.command.shape[0])
+        self.command.copy_(torch.where(due[:, None], g, self.command))
+        self.time_left.copy_(torch.where(due, hold, self.time_left))
 
     def set(self, env_ids, values: torch.Tensor) -> None:
         """Scripted commands (play, evaluation): hold these until told otherwise."""

@@ -17,6 +17,7 @@ No Python loop runs over worlds. Everything is batched torch on the simulator's 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import torch
@@ -345,8 +346,16 @@ class OlafEnv:
         self.episode_step[env_ids] = 0
         self._qd_prev[env_ids] = qvel[:, self.backbone_dof_ids]
         self.read_state()
-        full = self.reference(self.path_frame, self.commands.command, self.phase)
-        self.ref = full
+        self._store_reference(env_ids, ref)
+
+    def _store_reference(self, env_ids: torch.Tensor, ref) -> None:
+        """Put the reset worlds' x_t into ``self.ref``: the other worlds' reference is current
+        already, so the generator is not run again for all of them."""
+        if not hasattr(self, "ref"):  # construction: every world was just reset
+            self.ref = ref
+            return
+        for f in dataclasses.fields(ref):
+            getattr(self.ref, f.name)[env_ids] = getattr(ref, f.name)
 
     def _perturb_start(self, qpos, qvel):
         """Start around the reference, not exactly on it (``reset`` in the task config)."""

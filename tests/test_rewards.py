@@ -97,11 +97,6 @@ def test_joint_limit_cbf_is_zero_inside_the_margin_and_penalizes_approach():
     assert rush.item() == pytest.approx(-(3.0 - 20.0 * 0.1), rel=1e-5)
 
 
-def test_impact_penalty_saturates_at_dv_max():
-    dv_sq = torch.tensor([[0.01, 4.0]])  # a soft and a hard landing, m^2/s^2
-    assert R.clipped_impact_penalty(dv_sq, 1.0).item() == pytest.approx(-(0.01 + 1.0))
-
-
 def test_orientation_error_is_the_so3_log_map():
     q_ref = quat_from_rpy(torch.tensor([0.0]), torch.tensor([0.0]), torch.tensor([0.3]))
     q = quat_from_rpy(torch.tensor([0.0]), torch.tensor([0.2]), torch.tensor([0.3]))

@@ -58,15 +58,6 @@ def joint_limit_cbf_penalty(
     return -(torch.sum(torch.abs(lower), dim=-1) + torch.sum(torch.abs(upper), dim=-1))
 
 
-def clipped_impact_penalty(dv_z_sq: torch.Tensor, dv_max: float) -> torch.Tensor:
-    """-sum over feet (and substeps) of min(dv_z^2, dv_max^2): the sound-suppression term.
-
-    ``dv_z_sq`` holds squared vertical velocity changes between physics substeps, any shape
-    (num_envs, ...); saturating keeps contact-solver spikes from swamping the critic.
-    """
-    return -torch.sum(torch.clamp(dv_z_sq, max=dv_max**2).flatten(1), dim=-1)
-
-
 # ---------------------------------------------------------------------------------------------
 # Imitation
 

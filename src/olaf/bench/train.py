@@ -1,0 +1,136 @@
+"""End-to-end PPO throughput: collection and learning of full training iterations.
+
+    python -m olaf.bench.train                                  # CPU: 16 and 64 worlds
+    python -m olaf.bench.train --device cuda:0 --json runs/bench_train.json   # 1024 .. 8192
+
+Each row builds the task's environment and the training runner exactly as ``train.py`` does
+(same networks, PPO settings and logging to a scratch run directory), runs ``--warmup``
+iterations, then times ``--iterations`` more. rsl-rl measures each iteration's collection
+(``num_steps_per_env`` environment steps with policy inference and storage) and learning (returns,
+epochs of mini-batches); environment steps per second is ``num_steps_per_env * worlds`` over the
+sum. The paper's run is 8192 worlds x 100k iterations in about two days on one RTX 4090, which is
+about 114k environment steps per second end to end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+from olaf.bench.env import _sync, gpu_memory_used_gb
+
+CPU_WORLDS = (16, 64)
+CUDA_WORLDS = (1024, 4096, 8192)
+PAPER_STEPS_PER_S = 8192 * 24 * 100_000 / (2 * 86400)  # ~114k: "about two days" for 100k its
+
+
+def bench_ppo(task: str, num_worlds: int, device: str, iterations: int, warmup: int) -> dict:
+    os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+    import dataclasses
+
+    from olaf.env import OlafEnv
+    from olaf.rl.checkpoint import checkpoint_infos
+    from olaf.rl.runner import OlafRunner
+    from olaf.rl.vecenv import OlafVecEnv
+    from olaf.tasks import load_task
+    from olaf.train_cfg import TrainCfg
+
+    cfg = load_task(task, [f"sim.num_envs={num_worlds}", f"sim.device={device}"])
+    train = dataclasses.replace(TrainCfg(task=task), device=device)
+    env = OlafEnv(cfg, num_envs=num_worlds, device=device)
+    times: list[tuple[float, float]] = []
+    with tempfile.TemporaryDirectory() as log_dir:
+        runner = OlafRunner(
+            OlafVecEnv(env), train, Path(log_dir), device, checkpoint_infos(env, cfg, train)
+        )
+        log = runner.logger.log
+
+        def timed_log(it, start_it, total_it, collect_time, learn_time, *a, **kw):
+            times.append((collect_time, learn_time))
+            log(it, start_it, total_it, collect_time, learn_time, *a, **kw)
+
+        runner.logger.log = timed_log
+        t0 = time.perf_counter()
+        runner.learn(warmup + iterations, init_at_random_ep_len=True)
+        _sync(torch.device(device))
+        wall = time.perf_counter() - t0
+        runner.logger.writer.close()
+    collect = sum(c for c, _ in times[warmup:]) / iterations
+    learn = sum(lr for _, lr in times[warmup:]) / iterations
+    steps = train.runner.num_steps_per_env * num_worlds
+    row = {
+        "task": task,
+        "num_worlds": num_worlds,
+        "iterations": iterations,
+        "collect_s_per_iteration": collect,
+        "learn_s_per_iteration": learn,
+        "collect_steps_per_s": steps / collect,
+        "ppo_steps_per_s": steps / (collect + learn),
+        "wall_s_incl_warmup": wall,
+        "gpu_memory_used_gb": gpu_memory_used_gb(torch.device(device)),
+    }
+    env.close()
+    return row
+
+
+def print_table(rows: list[dict], device: str) -> None:
+    print(f"\nOlaf PPO iteration on {device} (24 steps per world per iteration)")
+    head = (
+        f"{'task':>11} {'worlds':>7} {'collect s':>10} {'learn s':>9} {'collect st/s':>13} "
+        f"{'PPO steps/s':>12} {'vs paper':>9} {'GPU GiB':>8}"
+    )
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        mem = r["gpu_memory_used_gb"]
+        print(
+            f"{r['task']:>11} {r['num_worlds']:>7d} {r['collect_s_per_iteration']:>10.3f} "
+            f"{r['learn_s_per_iteration']:>9.3f} {r['collect_steps_per_s']:>13,.0f} "
+            f"{r['ppo_steps_per_s']:>12,.0f} {r['ppo_steps_per_s'] / PAPER_STEPS_PER_S:>8.2f}x "
+            f"{'-' if mem is None else format(mem, '.1f'):>8}"
+        )
+    print(f"(paper: {PAPER_STEPS_PER_S:,.0f} env steps/s end to end on one RTX 4090)")
+
+
+def main(argv=None) -> list[dict]:
+    import warp as wp
+
+    from olaf.sim import default_device
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--device", default=None, help="cpu or cuda:0 (default: cuda if present)")
+    ap.add_argument("--tasks", nargs="+", default=["olaf_stand", "olaf_walk"])
+    ap.add_argument("--worlds", type=int, nargs="+", default=None)
+    ap.add_argument("--iterations", type=int, default=None, help="timed (CPU 2, CUDA 10)")
+    ap.add_argument("--warmup", type=int, default=2)
+    ap.add_argument("--json", type=Path, default=None)
+    args = ap.parse_args(argv)
+    wp.config.log_level = wp.LOG_WARNING
+    device = args.device or default_device()
+    cuda = device.startswith("cuda")
+    worlds = args.worlds or (CUDA_WORLDS if cuda else CPU_WORLDS)
+    iterations = args.iterations or (10 if cuda else 2)
+    rows = []
+    for task in args.tasks:
+        for n in worlds:
+            print(f"[bench.train] {task}: {n} worlds, {iterations} iterations ...", flush=True)
+            rows.append(bench_ppo(task, n, device, iterations, args.warmup))
+    name = torch.cuda.get_device_name(0) if cuda else platform.processor() or platform.machine()
+    print_table(rows, f"{device} ({name})")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        meta = {"device": device, "device_name": name, "torch": torch.__version__}
+        args.json.write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
+        print(f"wrote {args.json}")
+    return rows
+
+
+if __name__ == "__main__":
+    main()

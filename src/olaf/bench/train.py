@@ -1,6 +1,6 @@
 """End-to-end PPO throughput: collection and learning of full training iterations.
 
-    python -m olaf.bench.train                                  # CPU: 16 and 64 worlds
+    python -m olaf.bench.train                                  # CPU: 1, 16 and 64 worlds
     python -m olaf.bench.train --device cuda:0 --json runs/bench_train.json   # 1024 .. 8192
 
 Each row builds the task's environment and the training runner exactly as ``train.py`` does
@@ -26,7 +26,7 @@ import torch
 
 from olaf.bench.env import _sync, gpu_memory_used_gb
 
-CPU_WORLDS = (16, 64)
+CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
 PAPER_STEPS_PER_S = 8192 * 24 * 100_000 / (2 * 86400)  # ~114k: "about two days" for 100k its
 

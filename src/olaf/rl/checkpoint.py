@@ -67,6 +67,7 @@ def checkpoint_infos(env, task_cfg, train_cfg) -> dict:
         "obs_layout": layout,
         "layout_hash": layout_hash(layout, env.num_actions),
         "num_actions": int(env.num_actions),
+        "num_envs": int(env.num_envs),  # per process: the CPU default differs from sim.num_envs
         "code_revision": code_revision(),
         "robot": {
             "dt": float(env.dt),

@@ -36,7 +36,13 @@ from olaf.rl.checkpoint import (
 def parse_args(argv: list[str]):
     positional, overrides = parse_cli(argv)
     p = argparse.ArgumentParser(prog="play.py", description=__doc__.splitlines()[0])
-    p.add_argument("checkpoint", help="model_<n>.pt, or a run directory (its newest checkpoint)")
+    p.add_argument(
+        "checkpoint",
+        nargs="?",
+        default="olaf_walk",
+        help="model_<n>.pt, a run directory (its newest checkpoint), or a task name for the "
+        "policy shipped in policies/ (default: olaf_walk)",
+    )
     p.add_argument("--worlds", type=int, default=4, help="worlds to simulate (default 4)")
     p.add_argument(
         "--seconds", type=float, default=None, help="duration (default: one full sweep, or 20 s)"
@@ -126,9 +132,16 @@ def load_actor(data: dict, obs, num_actions: int):
 
 def main(argv: list[str]) -> int:
     args, overrides = parse_args(argv)
-    ckpt, data = load_checkpoint(args.checkpoint)
+    from olaf.rl.ship import shipped_policy
+
+    ckpt, data = load_checkpoint(shipped_policy(args.checkpoint) or args.checkpoint)
     cfg = task_config(data, overrides)
     run_dir = run_dir_of(ckpt)
+    if "training" in data["infos"]:
+        # a shipped policy: its exports are shipped too, and nothing is written into the repo
+        run_dir = Path("runs") / "play"
+        run_dir.mkdir(parents=True, exist_ok=True)
+        args.no_export = args.no_export or not args.export_only
     from olaf.rl.runner import resolve_device
 
     device = resolve_device(args.device)

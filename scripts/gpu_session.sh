@@ -3,6 +3,7 @@
 #   bash scripts/gpu_session.sh bench                      # graph check, physics, env step
 #   bash scripts/gpu_session.sh bench-train                # PPO iterations, reference generator
 #   bash scripts/gpu_session.sh train "TASK [TASK]" SECONDS [key=value ...]  # train, stop at SECONDS
+#   RESUME=1 bash scripts/gpu_session.sh train ...   # continue the carried runs/<task>/<run>/
 # Results go to $OUT (the device tool brings that folder back).
 set -uo pipefail
 source scripts/gpu_env.sh || exit $?
@@ -29,8 +30,12 @@ PY
     # TASKS may name several ("olaf_walk olaf_stand"): they train side by side on the one GPU.
     tasks=$2; secs=$3; shift 3
     for task in $tasks; do
+      # A carried runs/<task>/<run>/ (RESUME=1) continues where the last session stopped.
+      prev=$(ls -d runs/"$task"/*/ 2>/dev/null | tail -1)
+      args=(task="$task")
+      [ -n "${RESUME:-}" ] && [ -n "$prev" ] && args=(resume="$prev")
       # SIGINT is the trainer's Ctrl-C: it finishes the iteration, saves a checkpoint, exits 0.
-      ( timeout -s INT "$secs" python3 train.py task="$task" "$@" > "$OUT/train_$task.log" 2>&1 ) &
+      ( timeout -s INT "$secs" python3 train.py "${args[@]}" "$@" > "$OUT/train_$task.log" 2>&1 ) &
     done
     wait
     for task in $tasks; do

@@ -1,0 +1,146 @@
+"""Benchmark JSON -> the Markdown tables of docs/performance.md, so the docs quote the files.
+
+    python -m olaf.bench.report docs/bench/physics_cuda.json       # print the table
+    python -m olaf.bench.report --update docs/performance.md       # refill every marked table
+
+A table in a document sits between ``<!-- bench:<file stem> -->`` and ``<!-- /bench -->``
+(``<!-- bench:<file stem>:stages -->`` for the environment step's profile by stage);
+``--update`` rewrites what is between them from ``docs/bench/<file stem>.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+
+MARKER = re.compile(
+    r"(<!-- bench:(?P<name>[\w.-]+)(?P<stages>:stages)? -->\n)(?P<body>.*?)(<!-- /bench -->)", re.S
+)
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f} %"
+
+
+def _table(head: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(head) + " |", "| " + " | ".join("---" for _ in head) + " |"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def physics_table(data: dict) -> str:
+    rows = [
+        [
+            f"{r['num_worlds']:,}",
+            f"{r['bare_physics_steps_per_s']:,.0f}",
+            f"{r['full_physics_steps_per_s']:,.0f}",
+            f"{r['full_policy_steps_per_s']:,.0f}",
+            f"{r['full_ms_per_policy_step']:.2f}",
+            _pct(r["full_physics_steps_per_s"] / r["bare_physics_steps_per_s"]),
+        ]
+        for r in data["results"]
+    ]
+    head = ["worlds", "bare physics steps/s", "full physics steps/s", "policy steps/s"]
+    return _table(head + ["ms per policy step", "full / bare"], rows)
+
+
+def env_table(data: dict) -> str:
+    rows = [
+        [
+            r["task"],
+            f"{r['num_worlds']:,}",
+            f"{r['bare_physics_steps_per_s'] / 12:,.0f}",
+            f"{r['sim_policy_steps_per_s']:,.0f}",
+            f"{r['env_steps_per_s']:,.0f}",
+            f"{r['env_ms_per_step']:.2f}",
+            _pct(r["env_over_physics_limit"]),
+        ]
+        for r in data["rows"]
+    ]
+    head = ["task", "worlds", "physics limit (bare / 12)", "sim steps/s", "env steps/s"]
+    return _table(head + ["ms per step", "env / limit"], rows)
+
+
+def stages_table(data: dict) -> str:
+    """Profile by stage of the largest world count of each task."""
+    out = []
+    for task in dict.fromkeys(r["task"] for r in data["rows"]):
+        r = max((r for r in data["rows"] if r["task"] == task), key=lambda r: r["num_worlds"])
+        total = sum(r["stages_ms"].values())
+        rows = [
+            [k, f"{v:.3f}", _pct(v / total)]
+            for k, v in sorted(r["stages_ms"].items(), key=lambda kv: -kv[1])
+        ]
+        out.append(f"{task}, {r['num_worlds']:,} worlds (ms per step, profiled pass):\n\n")
+        out.append(_table(["stage", "ms", "share"], rows) + "\n")
+    return "".join(out).rstrip("\n") + "\n"
+
+
+def train_table(data: dict) -> str:
+    rows = [
+        [
+            r["task"],
+            f"{r['num_worlds']:,}",
+            f"{r['collect_s_per_iteration']:.3f}",
+            f"{r['learn_s_per_iteration']:.3f}",
+            f"{r['collect_steps_per_s']:,.0f}",
+            f"{r['ppo_steps_per_s']:,.0f}",
+            "-" if r["gpu_memory_used_gb"] is None else f"{r['gpu_memory_used_gb']:.1f}",
+        ]
+        for r in data["rows"]
+    ]
+    head = ["task", "worlds", "collect s/it", "learn s/it", "collect steps/s", "PPO steps/s"]
+    return _table(head + ["GPU GiB"], rows)
+
+
+def table_for(path: Path, stages: bool = False) -> str:
+    """The table for a benchmark file, chosen by what its rows hold."""
+    data = json.loads(Path(path).read_text())
+    if "results" in data:
+        return physics_table(data)
+    rows = data.get("rows") or [{}]
+    if "env_steps_per_s" in rows[0]:
+        return stages_table(data) if stages else env_table(data)
+    if "ppo_steps_per_s" in rows[0]:
+        return train_table(data)
+    raise ValueError(f"{path}: not a benchmark file of olaf.bench (physics, env or train)")
+
+
+def update(doc: Path, bench_dir: Path) -> list[str]:
+    """Refill every marked table of ``doc`` from ``bench_dir``; returns the names filled."""
+    filled = []
+
+    def fill(m: re.Match) -> str:
+        src = bench_dir / f"{m.group('name')}.json"
+        if not src.exists():
+            raise FileNotFoundError(f"{doc}: a table wants {src}, which does not exist")
+        filled.append(m.group("name") + (m.group("stages") or ""))
+        return m.group(1) + table_for(src, stages=bool(m.group("stages"))) + m.group(5)
+
+    doc.write_text(MARKER.sub(fill, doc.read_text()))
+    return filled
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("files", nargs="*", type=Path, help="benchmark JSON files to print")
+    ap.add_argument("--update", type=Path, default=None, help="a document with marked tables")
+    ap.add_argument("--bench-dir", type=Path, default=None, help="default: <doc dir>/bench")
+    args = ap.parse_args(argv)
+    try:
+        for f in args.files:
+            print(f"{f}:\n\n{table_for(f)}")
+        if args.update is not None:
+            names = update(args.update, args.bench_dir or args.update.parent / "bench")
+            print(f"{args.update}: refilled {', '.join(names) or 'nothing (no markers)'}")
+    except (OSError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

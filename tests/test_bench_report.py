@@ -1,0 +1,42 @@
+"""The performance document's tables come from the benchmark files, not from typing."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+
+def test_marked_tables_are_refilled_from_their_json(tmp_path):
+    from olaf.bench.report import update
+
+    bench = tmp_path / "bench"
+    bench.mkdir()
+    row = {
+        "task": "olaf_walk", "num_worlds": 8192, "steps": 100,
+        "bare_physics_steps_per_s": 1.2e7, "sim_policy_steps_per_s": 9.5e5,
+        "env_steps_per_s": 9.0e5, "env_ms_per_step": 9.1, "env_over_physics_limit": 0.9,
+        "stages_ms": {"physics": 8.0, "rewards": 1.0}, "gpu_memory_used_gb": 10.0,
+    }  # fmt: skip
+    (bench / "env_cuda.json").write_text(json.dumps({"meta": {}, "rows": [row]}))
+    doc = tmp_path / "perf.md"
+    doc.write_text(
+        "intro\n<!-- bench:env_cuda -->\nstale\n<!-- /bench -->\nmiddle\n"
+        "<!-- bench:env_cuda:stages -->\n<!-- /bench -->\nend\n"
+    )
+    assert update(doc, bench) == ["env_cuda", "env_cuda:stages"]
+    text = doc.read_text()
+    assert "stale" not in text and text.startswith("intro\n") and text.endswith("end\n")
+    assert "| olaf_walk | 8,192 | 1,000,000 | 950,000 | 900,000 | 9.10 | 90.0 % |" in text
+    assert "| physics | 8.000 | 88.9 % |" in text
+    # a second pass changes nothing
+    assert update(doc, bench) and doc.read_text() == text
+
+
+def test_a_table_without_its_file_is_an_error(tmp_path):
+    from olaf.bench.report import update
+
+    doc = tmp_path / "perf.md"
+    doc.write_text("<!-- bench:physics_cuda -->\n<!-- /bench -->\n")
+    with pytest.raises(FileNotFoundError, match="physics_cuda.json"):
+        update(doc, tmp_path)

@@ -2,6 +2,7 @@
 
 POLICY: exported policy files (``policy.onnx`` or TorchScript ``policy.pt`` from olaf.rl.export,
 or a directory holding them); the task in each file's metadata says whether it stands or walks.
+Without POLICY the shipped ONNX policies in ``policies/`` run, where there are any.
 A kind without a file runs on the PD-on-reference stand-in, which only holds Olaf up standing
 (add ``--harness`` to exercise walking shows with it: torso springs, as on a gantry).
 """
@@ -32,6 +33,13 @@ def _policy_files(paths: list[str]) -> list[Path]:
     return out
 
 
+def _shipped_onnx() -> list[Path]:
+    """policies/olaf_stand.onnx and policies/olaf_walk.onnx, those that exist."""
+    from olaf.rl.ship import POLICY_DIR
+
+    return [p for p in (POLICY_DIR / f"olaf_{k}.onnx" for k in ("stand", "walk")) if p.exists()]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m olaf.runtime", description=__doc__.split("\n")[0])
     ap.add_argument("policies", nargs="*", help="exported policy files or folders")
@@ -53,7 +61,7 @@ def main(argv=None) -> int:
 
     try:
         policies = {}
-        for f in _policy_files(args.policies):
+        for f in _policy_files(args.policies) if args.policies else _shipped_onnx():
             p = Policy.load(f)
             if p.kind in policies:
                 raise PolicyError(f"{f}: a second {p.kind} policy")

@@ -57,7 +57,7 @@ def test_play_runs_a_shipped_policy_without_writing_next_to_it(tmp_path_factory,
 
 
 def test_play_names_the_missing_shipped_policy():
-    from olaf.rl.ship import POLICY_DIR
+    from olaf.paths import POLICY_DIR
 
     if (POLICY_DIR / "olaf_walk_flat.pt").exists():
         return

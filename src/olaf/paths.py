@@ -7,4 +7,5 @@ REPO_ROOT = Path(os.environ.get("OLAF_ROOT", Path(__file__).resolve().parents[2]
 ENVS_DIR = REPO_ROOT / "envs"
 REWARDS_DIR = REPO_ROOT / "rewards"
 ROBOTS_DIR = REPO_ROOT / "robots"
+POLICY_DIR = REPO_ROOT / "policies"  # trained policies shipped with the code (olaf.rl.ship)
 CACHE_DIR = Path(os.environ.get("OLAF_CACHE", REPO_ROOT / "robots" / "olaf" / "cache"))

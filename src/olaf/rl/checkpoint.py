@@ -17,7 +17,7 @@ from pathlib import Path
 
 import torch
 
-from olaf.paths import REPO_ROOT
+from olaf.paths import POLICY_DIR, REPO_ROOT
 
 CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
 FORMAT = "olaf-rl-checkpoint-1"
@@ -103,8 +103,20 @@ def newest_checkpoint(run_dir: Path) -> Path | None:
 
 
 def resolve_checkpoint(path: str | Path) -> Path:
-    """A checkpoint file, or a run directory (its newest ``model_<n>.pt``)."""
+    """A checkpoint file, a run directory (its newest ``model_<n>.pt``), or a task name: the
+    policy shipped for it in ``policies/``."""
     p = Path(path).expanduser()
+    if not p.exists() and not p.suffix and len(p.parts) == 1:
+        from olaf.tasks import available_tasks
+
+        if str(path) in available_tasks():
+            shipped = POLICY_DIR / f"{path}.pt"
+            if not shipped.exists():
+                raise CheckpointError(
+                    f"no policy shipped for {path} in {POLICY_DIR} (train one: python train.py "
+                    f"task={path}, then pass its run directory)"
+                )
+            return shipped
     if p.is_dir():
         ckpt = newest_checkpoint(p)
         if ckpt is None:

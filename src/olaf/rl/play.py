@@ -132,9 +132,7 @@ def load_actor(data: dict, obs, num_actions: int):
 
 def main(argv: list[str]) -> int:
     args, overrides = parse_args(argv)
-    from olaf.rl.ship import shipped_policy
-
-    ckpt, data = load_checkpoint(shipped_policy(args.checkpoint) or args.checkpoint)
+    ckpt, data = load_checkpoint(args.checkpoint)
     cfg = task_config(data, overrides)
     run_dir = run_dir_of(ckpt)
     if "training" in data["infos"]:

@@ -26,10 +26,9 @@ from pathlib import Path
 os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 
 
-from olaf.paths import REPO_ROOT
+from olaf.paths import POLICY_DIR, REPO_ROOT
 from olaf.rl.checkpoint import CheckpointError, load_checkpoint, run_dir_of, save_atomic
 
-POLICY_DIR = REPO_ROOT / "policies"
 CURVE_TAGS = {  # tensorboard tag -> name in the curve file
     "Training/mean_reward": "mean_return",
     "Training/mean_episode_length": "mean_episode_length",
@@ -37,22 +36,6 @@ CURVE_TAGS = {  # tensorboard tag -> name in the curve file
     "Temperature/neck_max": "neck_max_C",
     "Performance/steps_per_second": "steps_per_s",
 }
-
-
-def shipped_policy(name: str | Path) -> Path | None:
-    """policies/<task>.pt for a task name; None for anything else (a path); a task name without
-    a shipped policy is a CheckpointError that says how to get one."""
-    from olaf.tasks import available_tasks
-
-    if Path(name).exists() or str(name) not in available_tasks():
-        return None
-    p = POLICY_DIR / f"{name}.pt"
-    if not p.exists():
-        raise CheckpointError(
-            f"no policy shipped for {name} in {POLICY_DIR} (train one: python train.py "
-            f"task={name}, then python play.py runs/{name}/<run>)"
-        )
-    return p
 
 
 def actor_only(data: dict) -> dict:

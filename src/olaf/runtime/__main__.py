@@ -35,7 +35,7 @@ def _policy_files(paths: list[str]) -> list[Path]:
 
 def _shipped_onnx() -> list[Path]:
     """policies/olaf_stand.onnx and policies/olaf_walk.onnx, those that exist."""
-    from olaf.rl.ship import POLICY_DIR
+    from olaf.paths import POLICY_DIR
 
     return [p for p in (POLICY_DIR / f"olaf_{k}.onnx" for k in ("stand", "walk")) if p.exists()]
 

@@ -38,6 +38,8 @@ import numpy as np
 import torch
 import warp as wp
 
+from olaf import worlds as W
+
 DECIMATION = 12  # physics substeps per policy step: 600 Hz / 50 Hz
 LOWPASS_CUTOFF_HZ = 37.5
 
@@ -344,15 +346,16 @@ class ActuatorPipeline:
     def reset(
         self, world_ids: torch.Tensor, target: torch.Tensor, temperature: torch.Tensor | None = None
     ) -> None:
-        """Hold ``target`` (n, nact) from now on in these worlds; temperature default: ambient."""
-        self.target_prev[world_ids] = target
-        self.targets[world_ids] = target
-        self.filtered_target[world_ids] = target
+        """Hold ``target`` (n, nact) from now on in these worlds; temperature default: ambient.
+
+        ``world_ids``: indices, or a bool mask with values for every world (``olaf.worlds``)."""
+        for view in (self.target_prev, self.targets, self.filtered_target):
+            W.assign(view, world_ids, target)
         if temperature is None:
-            temperature = self.params["thermal_T_ambient"][world_ids]
-        self.temperature[world_ids] = temperature
+            temperature = W.take(self.params["thermal_T_ambient"], world_ids)
+        W.assign(self.temperature, world_ids, temperature)
         for view in (self.torque, self.torque_sq_mean, self.temperature_rate):
-            view[world_ids] = 0.0
+            W.assign(view, world_ids, 0.0)
 
 
 class MujocoActuators:

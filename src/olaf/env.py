@@ -12,7 +12,13 @@ One ``step(action)`` is one 50 Hz policy step, read top to bottom:
 5. Terminations, rewards, resets of finished worlds (events, new commands, a random phase,
    a start on the reference), interval events, observations.
 
-No Python loop runs over worlds. Everything is batched torch on the simulator's device.
+No Python loop runs over worlds. Everything is batched torch on the simulator's device, and the
+step never synchronises the host with the device: finished worlds are reset by mask (the reset
+values are computed for every world and the ``done`` mask selects, see ``olaf.worlds``),
+interval events fire by mask, episode statistics go into a device ring buffer
+(``olaf.episode_log``), and the simulator's overflow check runs every ``health_check_every``
+steps, or, in training, once per PPO iteration (``health_check_every=0``; see ``check_health``).
+``olaf.profiling.no_host_sync`` checks this in the tests and the benchmark.
 """
 
 from __future__ import annotations
@@ -22,6 +28,8 @@ from dataclasses import dataclass
 
 import torch
 
+from olaf import worlds as W
+from olaf.episode_log import EpisodeLog
 from olaf.managers.command import VELOCITY, CommandManager
 from olaf.managers.event import EventManager
 from olaf.managers.observation import ObservationManager
@@ -80,9 +88,9 @@ class ActionHistory:
 
     def reset(self, env_ids, held: torch.Tensor | float = 0.0) -> None:
         """As if ``held`` (the action that gives the targets the actuators now hold) had been
-        applied for the last three steps."""
+        applied for the last three steps. ``env_ids``: indices or a bool mask (``olaf.worlds``)."""
         for a in (self.current, self.previous, self.before_previous):
-            a[env_ids] = held
+            W.assign(a, env_ids, held)
 
 
 class Wrenches:
@@ -104,9 +112,8 @@ class Wrenches:
         return w
 
     def reset(self, env_ids) -> None:
-        self.push[env_ids] = 0.0
-        self.push_time_left[env_ids] = 0.0
-        self.disturbance[env_ids] = 0.0
+        for x in (self.push, self.push_time_left, self.disturbance):
+            W.assign(x, env_ids, 0.0)
 
 
 class Privileged:
@@ -129,10 +136,23 @@ class JointIndex:
 
 
 class OlafEnv:
-    """Batched Olaf task (standing or walking) built from a TaskCfg."""
+    """Batched Olaf task (standing or walking) built from a TaskCfg.
+
+    health_check_every: policy steps between the simulator's buffer-overflow checks (one host
+        sync each; 0: never inside ``step``, the caller runs ``check_health`` itself, as the
+        training runner does once per iteration). The default suits play, evaluation and
+        scripts, where one sync every second of simulated time costs nothing.
+    episode_log_size: finished episodes the ``Episode_*`` logs average over (``EpisodeLog``).
+    """
 
     def __init__(
-        self, cfg: TaskCfg, num_envs: int | None = None, device: str | None = None, robot=None
+        self,
+        cfg: TaskCfg,
+        num_envs: int | None = None,
+        device: str | None = None,
+        robot=None,
+        health_check_every: int = 50,
+        episode_log_size: int = 100,
     ):
         self.cfg = cfg
         self.terrain = Terrain(cfg.terrain)
@@ -150,6 +170,7 @@ class OlafEnv:
             nconmax=cfg.sim.nconmax,
             njmax=cfg.sim.njmax,
             decimation=cfg.sim.decimation,
+            check_every=health_check_every,
         )
         self.device = self.sim.torch_device
         self.dt = self.sim.dt
@@ -199,6 +220,11 @@ class OlafEnv:
         self.events = EventManager(cfg.events, self)
         self.terminations = TerminationManager(cfg.terminations, self)
         self.rewards = RewardManager(cfg.rewards, self)
+        self.episode_log = EpisodeLog(
+            self.rewards.episode_log_keys + self.terminations.episode_log_keys,
+            episode_log_size,
+            dev,
+        )
         self.extras: dict = {"log": {}}
         self.timer = StageTimer(self.device, enabled=False)  # benchmarks switch it on
 
@@ -240,11 +266,12 @@ class OlafEnv:
             done = terminated | truncated
             self.extras = {"log": {}, "time_outs": truncated}
         with timer("resets"):
-            reset_ids = done.nonzero().squeeze(-1)
-            if len(reset_ids):
-                self.extras["log"].update(self.rewards.reset(reset_ids, self.cfg.episode_length_s))
-                self.extras["log"].update(self.terminations.episode_log(reset_ids))
-                self.reset_worlds(reset_ids)
+            # Every step, by mask, whether or not a world finished: no host sync.
+            returns = self.rewards.episode_returns(self.cfg.episode_length_s)
+            self.episode_log.add(done, torch.cat((returns, self.terminations.episode_flags()), 1))
+            self.extras["log"].update(self.episode_log.means())
+            self.rewards.reset(done)
+            self.reset_worlds(done)
         with timer("events"):
             self.events.step(self.dt)
         with timer("observations"):
@@ -320,42 +347,62 @@ class OlafEnv:
     # Resets.
 
     def reset_worlds(self, env_ids: torch.Tensor) -> None:
-        """Randomize, draw a command and a phase, and start the worlds on the reference."""
-        n, dev = len(env_ids), self.device
-        self.events.apply("reset", env_ids)
-        self.sim.update_constants()  # once for all the inertial fields the events changed
-        self.commands.sample(env_ids)
-        self.phase[env_ids] = torch.rand(n, device=dev) if self.kind == "walk" else 0.0
+        """Randomize, draw a command and a phase, and start the worlds on the reference.
+
+        ``env_ids``: indices (scripts, evaluation, tests), or a bool mask over all worlds (the
+        step): then every value is computed for all worlds and the mask selects where it lands
+        (``olaf.worlds``), with no host sync; worlds outside it are left exactly as they were.
+        On a GPU this costs about the same for 8192 worlds as for a few (launch-bound).
+        """
+        sel = W.as_selection(env_ids, self.num_envs, self.device)
+        n, dev = W.count(sel), self.device
+        self.events.apply("reset", sel)
+        # Once for all the inertial fields the events changed: mjw.set_const for all worlds, one
+        # replayed graph. With a mask this runs every step; at thousands of worlds some world
+        # resets on nearly every step anyway, so it did before too.
+        self.sim.update_constants()
+        self.commands.sample(sel)
+        W.assign(self.phase, sel, torch.rand(n, device=dev) if self.kind == "walk" else 0.0)
         yaw = (2 * torch.rand(n, device=dev) - 1) * torch.pi
-        self.path_frame[env_ids] = torch.stack(
-            (torch.zeros_like(yaw), torch.zeros_like(yaw), yaw), 1
-        )
-        ref = self.reference(
-            self.path_frame[env_ids], self.commands.command[env_ids], self.phase[env_ids]
-        )
-        qpos, qvel = self.reference_to_state(ref, self.path_frame[env_ids])
+        W.assign(self.path_frame, sel, torch.stack((torch.zeros_like(yaw),) * 2 + (yaw,), 1))
+        frame = W.take(self.path_frame, sel)
+        ref = self.reference(frame, W.take(self.commands.command, sel), W.take(self.phase, sel))
+        qpos, qvel = self.reference_to_state(ref, frame)
         qpos, qvel = self._perturb_start(qpos, qvel)
         # the initial_temperatures event wrote the start temperatures
-        temperature = self.sim.views.temperature[env_ids].clone()
-        self.sim.reset(env_ids, qpos=qpos, qvel=qvel, temperature=temperature)
+        temperature = W.take(self.sim.views.temperature, sel).clone()
+        self.sim.reset(sel, qpos=qpos, qvel=qvel, temperature=temperature)
         # the actuators hold the start pose: that is the action history the policy sees
         held = (qpos[:, self.backbone_qpos] - self.q_default) / self.action_scale
-        self.actions.reset(env_ids, held)
-        self.wrenches.reset(env_ids)
-        self.events.reset_clocks(env_ids)
-        self.episode_step[env_ids] = 0
-        self._qd_prev[env_ids] = qvel[:, self.backbone_dof_ids]
+        self.actions.reset(sel, held)
+        self.wrenches.reset(sel)
+        self.events.reset_clocks(sel)
+        W.assign(self.episode_step, sel, 0)
+        W.assign(self._qd_prev, sel, qvel[:, self.backbone_dof_ids])
+        before = getattr(self, "state", None)
         self.read_state()
-        self._store_reference(env_ids, ref)
+        if before is not None:  # the other worlds keep this step's acceleration (not qd - qd = 0)
+            W.assign(before.qdd, sel, W.take(self.state.qdd, sel))
+            self.state.qdd = before.qdd
+        self._store_reference(sel, ref)
 
     def _store_reference(self, env_ids: torch.Tensor, ref) -> None:
         """Put the reset worlds' x_t into ``self.ref``: the other worlds' reference is current
-        already, so the generator is not run again for all of them."""
+        already (with indices the generator ran for the reset worlds only)."""
         if not hasattr(self, "ref"):  # construction: every world was just reset
             self.ref = ref
             return
         for f in dataclasses.fields(ref):
-            getattr(self.ref, f.name)[env_ids] = getattr(ref, f.name)
+            W.assign(getattr(self.ref, f.name), env_ids, getattr(ref, f.name))
+
+    def check_health(self) -> torch.Tensor:
+        """The simulator's buffer and health check (one host sync): raises
+        SimulationOverflowError if a contact or constraint buffer overflowed since construction;
+        returns the diverged worlds' mask. ``step`` runs it every ``health_check_every`` steps;
+        with 0 the caller must (the training runner does once per iteration, so an overflow is
+        caught at the end of the iteration it happened in, before that iteration is logged or
+        saved)."""
+        return self.sim.check()
 
     def _perturb_start(self, qpos, qvel):
         """Start around the reference, not exactly on it (``reset`` in the task config)."""
@@ -378,10 +425,7 @@ class OlafEnv:
     def reference_to_state(self, ref, frame) -> tuple[torch.Tensor, torch.Tensor]:
         """MuJoCo qpos, qvel of the robot exactly on the reference (show joints at default)."""
         n = frame.shape[0]
-        qpos = torch.tensor(
-            self.robot.keyframe_qpos("stand"), dtype=torch.float32, device=self.device
-        )
-        qpos = qpos.repeat(n, 1)
+        qpos = _stand_keyframe(self).repeat(n, 1)
         qvel = torch.zeros(n, self.robot.model.nv, device=self.device)
         quat_w = pf.quat_to_world(frame, ref.torso_quat)
         qpos[:, 0:3] = pf.pos_to_world(frame, ref.torso_pos)
@@ -416,6 +460,16 @@ class OlafEnv:
 
     def close(self) -> None:
         pass
+
+
+def _stand_keyframe(env) -> torch.Tensor:
+    """The stand keyframe's qpos on the env's device, made once (a copy from the host inside the
+    step would be a sync). ``env``: an OlafEnv, or the runtime's view borrowing its methods."""
+    qpos = getattr(env, "_stand_qpos", None)
+    if qpos is None:
+        keyframe = env.robot.keyframe_qpos("stand")
+        qpos = env._stand_qpos = torch.tensor(keyframe, dtype=torch.float32, device=env.device)
+    return qpos
 
 
 def make_env(task: str | TaskCfg, overrides=(), **kwargs) -> OlafEnv:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import torch
 
+from olaf import worlds as W
 from olaf.config import ConfigError
 
 # g_t's layout per policy. Standing: neck targets, torso orientation (roll, pitch, yaw relative
@@ -56,20 +57,18 @@ class CommandManager:
         return g, lo + (hi - lo) * torch.rand(n, device=self.device)
 
     def sample(self, env_ids: torch.Tensor) -> None:
-        g, hold = self._draw(len(env_ids))
-        self.command[env_ids] = g
-        self.time_left[env_ids] = hold
+        """Fresh commands for a selection of worlds (indices or a bool mask, ``olaf.worlds``)."""
+        g, hold = self._draw(W.count(env_ids))
+        W.assign(self.command, env_ids, g)
+        W.assign(self.time_left, env_ids, hold)
 
     def step(self, dt: float) -> None:
         """Resample the worlds whose hold ran out. Drawn for all worlds and selected with a mask:
         no host synchronisation in the step (a draw is cheap; a nonzero() would stall the GPU)."""
         self.time_left -= dt
-        due = self.time_left <= 0
-        g, hold = self._draw(self.command.shape[0])
-        self.command.copy_(torch.where(due[:, None], g, self.command))
-        self.time_left.copy_(torch.where(due, hold, self.time_left))
+        self.sample(self.time_left <= 0)
 
     def set(self, env_ids, values: torch.Tensor) -> None:
         """Scripted commands (play, evaluation): hold these until told otherwise."""
-        self.command[env_ids] = values
-        self.time_left[env_ids] = float("inf")
+        W.assign(self.command, env_ids, values)
+        W.assign(self.time_left, env_ids, float("inf"))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import torch
 
+from olaf import worlds as W
 from olaf.managers.base import resolve_term
 from olaf.terms import events as event_terms
 
@@ -24,23 +25,27 @@ class EventManager:
         return lo + (hi - lo) * torch.rand(n, device=self.env.device)
 
     def apply(self, mode: str, env_ids: torch.Tensor) -> None:
+        """Run the startup or reset events for a selection of worlds (indices or a bool mask,
+        ``olaf.worlds``)."""
         if mode == "interval":
             raise ValueError("interval events run through step(dt)")
-        if len(env_ids) == 0:
+        if W.count(env_ids) == 0:
             return
         for _, fn, params, _ in self._terms[mode]:
             fn(self.env, env_ids, **params)
 
     def step(self, dt: float) -> None:
-        """Advance the interval clocks; fire the events that are due, world by world."""
+        """Advance the interval clocks; fire the events that are due, world by world.
+
+        By mask: the event's values are drawn for every world and land where the clock ran
+        out, and those clocks are redrawn; no host synchronisation (no nonzero of the due set)."""
         for i, (_, fn, params, interval) in enumerate(self._terms["interval"]):
             t = self._time_left[i]
             t -= dt
-            due = (t <= 0).nonzero().squeeze(-1)
-            if len(due):
-                fn(self.env, due, **params)
-                t[due] = self._draw(len(due), interval)
+            due = t <= 0
+            fn(self.env, due, **params)
+            W.assign(t, due, self._draw(t.shape[0], interval))
 
     def reset_clocks(self, env_ids: torch.Tensor) -> None:
         for i, term in enumerate(self._terms["interval"]):
-            self._time_left[i][env_ids] = self._draw(len(env_ids), term[3])
+            W.assign(self._time_left[i], env_ids, self._draw(W.count(env_ids), term[3]))

@@ -2,13 +2,15 @@
 
 Multiplying by the policy step dt (as Isaac Lab and legged_gym do) makes the return independent
 of the control rate; the relative weights are the paper's. A weight of 0 drops the term (it is
-not evaluated). Episode sums per term are kept for logging under ``Episode_Reward/<term>``.
+not evaluated). Episode sums per term are kept for logging under ``Episode_Reward/<term>``
+(``olaf.episode_log``).
 """
 
 from __future__ import annotations
 
 import torch
 
+from olaf import worlds as W
 from olaf.managers.base import resolve_term
 from olaf.terms import rewards as reward_terms
 
@@ -46,10 +48,15 @@ class RewardManager:
         self.episode_sums += weighted
         return weighted.sum(dim=1)
 
-    def reset(self, env_ids: torch.Tensor, episode_length_s: float) -> dict[str, torch.Tensor]:
-        """Per-term mean episode return per second of the ended episodes, then zero them."""
-        if len(self.names) == 0:
-            return {}
-        sums = self.episode_sums[env_ids].mean(dim=0) / episode_length_s
-        self.episode_sums[env_ids] = 0.0
-        return {f"Episode_Reward/{n}": sums[i] for i, n in enumerate(self.names)}
+    def episode_returns(self, episode_length_s: float) -> torch.Tensor:
+        """(num_envs, terms): each world's episode return so far per term, per second of the
+        full episode length (``Episode_Reward/<term>`` once the episode has ended)."""
+        return self.episode_sums / episode_length_s
+
+    @property
+    def episode_log_keys(self) -> list[str]:
+        return [f"Episode_Reward/{n}" for n in self.names]
+
+    def reset(self, env_ids: torch.Tensor) -> None:
+        """Zero the episode sums of a selection of worlds (indices or a bool mask)."""
+        W.assign(self.episode_sums, env_ids, 0.0)

@@ -35,7 +35,13 @@ class TerminationManager:
         truncated &= ~terminated
         return terminated, truncated
 
-    def episode_log(self, env_ids: torch.Tensor) -> dict[str, torch.Tensor]:
-        return {
-            f"Episode_Termination/{n}": self.last[n][env_ids].float().mean() for n in self.names
-        }
+    def episode_flags(self) -> torch.Tensor:
+        """(num_envs, terms) float: which terms hit this step (``Episode_Termination/<term>``,
+        the share of ended episodes a term ended, once averaged over finished episodes)."""
+        if not self.names:
+            return torch.zeros(self.env.num_envs, 0, device=self.env.device)
+        return torch.stack([self.last[n] for n in self.names], dim=1).float()
+
+    @property
+    def episode_log_keys(self) -> list[str]:
+        return [f"Episode_Termination/{n}" for n in self.names]

@@ -31,6 +31,7 @@ import numpy as np
 import torch
 import warp as wp
 
+from olaf import worlds as W
 from olaf.actuators import (
     DECIMATION,
     LOWPASS_CUTOFF_HZ,
@@ -155,7 +156,8 @@ class Simulator:
         qvel_limit: |qvel| above this flags a world as diverged.
         use_graph: record the step as a graph (CUDA graph; Warp's API capture on CPU, which
             replays bitwise like plain launches and is ~25x faster there).
-        check_every: policy steps between automatic overflow checks (one host sync); 0: never.
+        check_every: policy steps between automatic overflow checks (one host sync); 0: never
+            inside ``step``, the caller runs ``check`` (training: once per PPO iteration).
         inertia_constants: recompute constraint inverse weights after inertia changes.
         init_key: keyframe the worlds start in.
     """
@@ -190,6 +192,7 @@ class Simulator:
         self.check_every = int(check_every)  # policy steps between automatic overflow checks
         self.inertia_constants = bool(inertia_constants)
         self._host_steps = 0
+        self._ids_cache: dict[tuple[int, ...], torch.Tensor] = {}
         self.nconmax = int(nconmax if nconmax is not None else _default_nconmax(robot))
         self.njmax = int(njmax if njmax is not None else _default_njmax(robot.model, self.nconmax))
 
@@ -453,7 +456,7 @@ class Simulator:
     def step(self, q_target: torch.Tensor | None = None) -> None:
         """Advance one policy step (decimation physics substeps), optionally with new targets.
 
-        No host sync, except the overflow check every ``check_every`` steps."""
+        No host sync, except the overflow check every ``check_every`` steps (none with 0)."""
         if q_target is not None:
             self.set_targets(q_target)
         if self.graph is not None:
@@ -473,18 +476,24 @@ class Simulator:
     # -----------------------------------------------------------------------------------------
     # Reset.
 
-    def world_ids(self, worlds) -> torch.Tensor:
-        """Indices (long) from a bool mask (nworld,), an index tensor/array/list, or None (all)."""
-        if worlds is None:
-            return torch.arange(self.num_worlds, device=self.torch_device)
-        ids = torch.as_tensor(worlds, device=self.torch_device)
-        if ids.dtype == torch.bool:
-            if ids.shape != (self.num_worlds,):
-                raise ValueError(
-                    f"world mask must have shape ({self.num_worlds},), got {tuple(ids.shape)}"
-                )
-            ids = ids.nonzero().squeeze(-1)  # host sync: pass indices to avoid it
-        return ids.long().reshape(-1)
+    def selection(self, worlds) -> torch.Tensor:
+        """Worlds as ``olaf.worlds`` takes them: a bool mask (nworld,) stays a mask (values for all
+        worlds, the mask picks; no host sync), an index tensor/array/list becomes long indices,
+        None is all worlds (indices)."""
+        return W.as_selection(worlds, self.num_worlds, self.torch_device)
+
+    def _device_ids(self, ids) -> torch.Tensor:
+        """Element or address indices as a long device tensor; host lists and arrays are copied
+        once and cached (a copy to the GPU inside the step would be a host sync)."""
+        if isinstance(ids, torch.Tensor):
+            return ids.to(self.torch_device).long().reshape(-1)
+        key = tuple(int(i) for i in np.asarray(ids).reshape(-1))
+        cached = self._ids_cache.get(key)
+        if cached is None:
+            cached = self._ids_cache[key] = torch.tensor(
+                key, dtype=torch.long, device=self.torch_device
+            )
+        return cached
 
     def reset(
         self,
@@ -496,49 +505,49 @@ class Simulator:
     ) -> None:
         """Put the given worlds into a state; the other worlds' state is untouched.
 
-        qpos (n, nq) defaults to the init keyframe, qvel to zero, temperature (n, 15) to each
-        world's ambient, q_target (the held backbone targets and filter state) to the backbone
-        joint positions of qpos; show-function targets become the show joints' positions. Applied
-        forces, warm start and time are cleared, as are accumulators and divergence flags. Then
-        kinematics and body velocities are recomputed for all worlds (for the untouched worlds
-        this reproduces the same values: their state did not change).
+        ``worlds``: indices (the values have one row per index) or a bool mask (one row per
+        world; only the masked worlds take them, without a host sync). qpos (n, nq) defaults to
+        the init keyframe, qvel to zero, temperature (n, 15) to each world's ambient, q_target
+        (the held backbone targets and filter state) to the backbone joint positions of qpos;
+        show-function targets become the show joints' positions. Applied forces, warm start and
+        time are cleared, as are accumulators and divergence flags. Then kinematics and body
+        velocities are recomputed for all worlds (for the untouched worlds this reproduces the
+        same values: their state did not change).
         """
-        ids = self.world_ids(worlds)
-        n, v = len(ids), self.views
+        sel = self.selection(worlds)
+        n, v, dev = W.count(sel), self.views, self.torch_device
         if qpos is None:
-            qpos = torch.as_tensor(
-                self.init_qpos, dtype=torch.float32, device=self.torch_device
-            ).expand(n, -1)
-        qpos = torch.as_tensor(qpos, dtype=torch.float32, device=self.torch_device).reshape(n, -1)
-        backbone_q = qpos[:, torch.as_tensor(self.backbone.qpos_adr, device=self.torch_device)]
+            qpos = torch.as_tensor(self.init_qpos, dtype=torch.float32, device=dev).expand(n, -1)
+        qpos = torch.as_tensor(qpos, dtype=torch.float32, device=dev).reshape(n, -1)
+        backbone_q = qpos[:, self._device_ids(self.backbone.qpos_adr)]
         if q_target is None:
             q_target = backbone_q
         with torch.no_grad():
-            v.qpos[ids] = qpos
-            v.qvel[ids] = (
-                0.0
-                if qvel is None
-                else torch.as_tensor(qvel, dtype=torch.float32, device=self.torch_device)
+            W.assign(v.qpos, sel, qpos)
+            W.assign(
+                v.qvel,
+                sel,
+                0.0 if qvel is None else torch.as_tensor(qvel, dtype=torch.float32, device=dev),
             )
-            v.act[ids] = 0.0
-            v.ctrl[ids] = 0.0
-            show_q = qpos[:, torch.as_tensor(self.robot.qpos_ids("show"), device=self.torch_device)]
-            v.show_targets[ids] = show_q
-            v.xfrc_applied[ids] = 0.0
-            v.qfrc_applied[ids] = 0.0
-            v.time[ids] = 0.0
-            wp.to_torch(self.data.qacc_warmstart)[ids] = 0.0
-            self.pipeline.reset(ids, q_target, temperature)
-            for a in (
-                self.accum.foot_dvz_sq,
-                self.accum.foot_dvz_sq_clipped,
-                self.accum.foot_contact,
+            W.assign(v.act, sel, 0.0)
+            W.assign(v.ctrl, sel, 0.0)
+            show_q = qpos[:, self._device_ids(self.robot.qpos_ids("show"))]
+            W.assign(v.show_targets, sel, show_q)
+            for x in (
+                v.xfrc_applied,
+                v.qfrc_applied,
+                v.time,
+                wp.to_torch(self.data.qacc_warmstart),
             ):
-                a[ids] = 0
-            self.accum.foot_foot_contact[ids] = False
-            self.accum.termination_contact[ids] = False
-            v.diverged[ids] = False
-            v.diverged_step[ids] = -1
+                W.assign(x, sel, 0.0)
+            self.pipeline.reset(sel, q_target, temperature)
+            a = self.accum
+            for x in (a.foot_dvz_sq, a.foot_dvz_sq_clipped, a.foot_contact):
+                W.assign(x, sel, 0)
+            W.assign(a.foot_foot_contact, sel, False)
+            W.assign(a.termination_contact, sel, False)
+            W.assign(v.diverged, sel, False)
+            W.assign(v.diverged_step, sel, -1)
         with self._scoped():
             self._refresh_kinematics()
             self._launch_foot_velocity(first=True, init=True)
@@ -572,6 +581,7 @@ class Simulator:
     ) -> None:
         """Write absolute ``values`` into field ``name`` for the given worlds (and elements).
 
+        ``worlds``: indices, a bool mask (values for every world, the mask picks) or None (all).
         values broadcast (numpy rules, trailing dimensions first) to (n_worlds, n_elements, ...):
         one value per world is (n_worlds, 1). Mass, centre of mass, inertia and
         armature changes recompute MuJoCo's derived constants (mjw.set_const, all worlds; a few
@@ -579,14 +589,11 @@ class Simulator:
         ``update_constants`` once. Actuator fields (kp, kd, tau_max, ...) take effect next substep.
         """
         view = self._field_view(name)
-        ids = self.world_ids(worlds)
+        sel = self.selection(worlds)
         values = torch.as_tensor(values, dtype=view.dtype, device=self.torch_device)
+        el = None if element_ids is None else self._device_ids(element_ids)
         with torch.no_grad():
-            if element_ids is None:
-                view[ids] = values
-            else:
-                el = torch.as_tensor(element_ids, device=self.torch_device).long().reshape(-1)
-                view[ids[:, None], el[None, :]] = values
+            W.assign(view, sel, values, cols=el)
         if update_constants and name in self.randomized_fields:
             self.update_constants((name,))
 
@@ -626,18 +633,14 @@ class Simulator:
     def set_external_wrench(self, body_ids, force=None, torque=None, worlds=None) -> None:
         """Set (not add) force and/or torque (n_worlds, n_bodies, 3), N and N m, world axes, at the
         bodies' CoM; it persists until changed (pushes: set, then zero later)."""
-        ids = self.world_ids(worlds)
-        b = torch.as_tensor(body_ids, device=self.torch_device).long().reshape(-1)
+        sel = self.selection(worlds)
+        b = self._device_ids(body_ids)
         x = self.views.xfrc_applied
         with torch.no_grad():
-            if force is not None:
-                x[ids[:, None], b[None, :], 0:3] = torch.as_tensor(
-                    force, dtype=x.dtype, device=self.torch_device
-                )
-            if torque is not None:
-                x[ids[:, None], b[None, :], 3:6] = torch.as_tensor(
-                    torque, dtype=x.dtype, device=self.torch_device
-                )
+            for part, value in ((slice(0, 3), force), (slice(3, 6), torque)):
+                if value is not None:
+                    value = torch.as_tensor(value, dtype=x.dtype, device=self.torch_device)
+                    W.assign(x[..., part], sel, value, cols=b)
 
     def set_impact_dv_max(self, dv_max: float) -> None:
         """Saturation of the per-substep foot velocity change in foot_dvz_sq_clipped (m/s)."""

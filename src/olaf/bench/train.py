@@ -44,7 +44,8 @@ def bench_ppo(task: str, num_worlds: int, device: str, iterations: int, warmup: 
 
     cfg = load_task(task, [f"sim.num_envs={num_worlds}", f"sim.device={device}"])
     train = dataclasses.replace(TrainCfg(task=task), device=device)
-    env = OlafEnv(cfg, num_envs=num_worlds, device=device)
+    # as train.py builds it: the overflow check runs once per iteration, not inside the step
+    env = OlafEnv(cfg, num_envs=num_worlds, device=device, health_check_every=0)
     times: list[tuple[float, float]] = []
     with tempfile.TemporaryDirectory() as log_dir:
         runner = OlafRunner(

@@ -6,7 +6,11 @@ What changes against the stock runner, and why:
 - one compact console line per iteration; rsl-rl's full block goes to ``train.log`` in the run;
 - Ctrl-C (or SIGTERM) finishes the running iteration, saves and returns; a second one aborts;
 - distributed runs may use the CPU and gloo (rsl-rl hardcodes NCCL on ``cuda:<local rank>``),
-  which is how the multi-GPU code path is tested without GPUs.
+  which is how the multi-GPU code path is tested without GPUs;
+- the simulator's buffer-overflow check (a host sync) runs once per iteration, from an
+  iteration callback, instead of inside the environment step (train.py builds the environment
+  with ``health_check_every=0``): an overflow is caught at the end of the iteration it happened
+  in, after that iteration's update and before it is logged or saved.
 """
 
 from __future__ import annotations
@@ -149,6 +153,14 @@ class OlafLogger(Logger):
         return bool(flag.item() > 0)
 
 
+def check_simulator_health(runner, it: int, loss_dict: dict, stats_dict: dict) -> None:
+    """rsl-rl iteration callback: the environment's overflow check (raises
+    SimulationOverflowError), at the iteration boundary, which syncs for logging anyway."""
+    check = getattr(runner.env, "check_health", None)
+    if check is not None:
+        check()
+
+
 def _mean_of(extras: list[dict], key: str) -> float:
     vals = [float(e[key]) for e in extras if key in e]
     return sum(vals) / len(vals) if vals else math.nan
@@ -193,6 +205,7 @@ class OlafRunner(OnPolicyRunner):
             task=infos.get("task", ""),
         )
         self.logger._to_file(buf.getvalue())
+        self.iteration_callbacks.append(check_simulator_health)
         from olaf.paths import REPO_ROOT
 
         # The run keeps the diff of the code it ran (rsl-rl's own install is no repository of ours).

@@ -160,7 +160,8 @@ def main(argv: list[str]) -> int:
         task_cfg, sim=dataclasses.replace(task_cfg.sim, seed=seed, device=device)
     )
 
-    env = OlafEnv(task_cfg, device=device)
+    # No overflow check inside the step (a host sync): the runner checks once per iteration.
+    env = OlafEnv(task_cfg, device=device, health_check_every=0)
     if main_rank:
         where = f"{dist_info.world_size} processes x " if dist_info.world_size > 1 else ""
         print(

@@ -8,6 +8,12 @@ For each task and world count: the bare captured ``mjw.step`` rate (12 substeps,
 ``OlafEnv.step`` (references, managers, observations, rewards, resets) with random actions, then
 a second pass with the stage timer on (it synchronizes around stages, so its total is a little
 above the plain step). "env / physics limit" is env steps/s divided by bare physics steps/s / 12.
+
+The sync check (default on CUDA, ``--sync-check`` on the CPU) then steps the environment
+``--sync-steps`` times inside ``olaf.profiling.no_host_sync()`` and, on CUDA, with
+``torch.cuda.set_sync_debug_mode("error")``, with the simulator's periodic overflow check off
+(training runs it once per iteration instead), and reports "host syncs in env.step: none" or
+the first offending call.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import argparse
 import json
 import platform
 import time
+import traceback
 from pathlib import Path
 
 import torch
@@ -36,11 +43,50 @@ def gpu_memory_used_gb(device: torch.device) -> float | None:
     return (total - free) / 2**30
 
 
-def bench_env(task: str, num_worlds: int, device: str, steps: int, warmup: int) -> dict:
+def host_sync_check(env, steps: int) -> str:
+    """Step ``env`` ``steps`` times with random actions inside ``no_host_sync`` (and CUDA's sync
+    debug mode "error" on a GPU); "none", or the first call that synchronised and where."""
+    from olaf.profiling import HostSyncError, no_host_sync
+
+    dev = env.device
+    cuda = dev.type == "cuda"
+    actions = [0.3 * torch.randn(env.num_envs, env.num_actions, device=dev) for _ in range(steps)]
+    check_every, timer = env.sim.check_every, env.timer.enabled
+    env.sim.check_every, env.timer.enabled = 0, False  # a periodic check would sync by design
+    _sync(dev)
+    result = "none"
+    try:
+        if cuda:
+            torch.cuda.set_sync_debug_mode("error")
+        with no_host_sync():
+            for a in actions:
+                env.step(a)
+    except (HostSyncError, RuntimeError) as e:
+        # the innermost frame of the caller's code: not the guard, not a library
+        frames = traceback.extract_tb(e.__traceback__)
+        ours = [
+            f
+            for f in frames
+            if "site-packages" not in f.filename and not f.filename.endswith("profiling.py")
+        ]
+        where = (ours or frames)[-1]
+        path = "/".join(Path(where.filename).parts[-2:])
+        result = f"{str(e).splitlines()[0]} at {path}:{where.lineno} ({where.name})"
+    finally:
+        if cuda:
+            torch.cuda.set_sync_debug_mode(0)
+        env.sim.check_every, env.timer.enabled = check_every, timer
+    return result
+
+
+def bench_env(
+    task: str, num_worlds: int, device: str, steps: int, warmup: int, sync_steps: int = 0
+) -> dict:
     from olaf.bench.physics import bench_worlds
     from olaf.env import make_env
 
-    env = make_env(task, num_envs=num_worlds, device=device)
+    # as training runs it: no overflow check inside the step; one at the end (below)
+    env = make_env(task, num_envs=num_worlds, device=device, health_check_every=0)
     dev = env.device
     physics = bench_worlds(
         env.robot, num_worlds, device, steps=steps, warmup=warmup, use_graph=True
@@ -62,6 +108,8 @@ def bench_env(task: str, num_worlds: int, device: str, steps: int, warmup: int) 
     run(steps)
     env.timer.enabled = False
     stages = env.timer.mean_ms()
+    host_syncs = host_sync_check(env, sync_steps) if sync_steps > 0 else None
+    env.check_health()  # raises if a buffer overflowed: the numbers would be meaningless
 
     env_rate = num_worlds * steps / env_s
     limit = physics["bare_physics_steps_per_s"] / env.sim.decimation
@@ -76,6 +124,7 @@ def bench_env(task: str, num_worlds: int, device: str, steps: int, warmup: int) 
         "env_over_physics_limit": env_rate / limit,
         "stages_ms": stages,
         "gpu_memory_used_gb": gpu_memory_used_gb(dev),
+        "host_syncs_in_env_step": host_syncs,  # None: not checked
     }
 
 
@@ -94,6 +143,12 @@ def print_table(rows: list[dict], device: str) -> None:
             f"{r['env_ms_per_step']:>8.2f} {100 * r['env_over_physics_limit']:>8.1f}%"
         )
     for r in rows:
+        if r.get("host_syncs_in_env_step") is not None:
+            print(
+                f"  {r['task']} at {r['num_worlds']} worlds: host syncs in env.step: "
+                f"{r['host_syncs_in_env_step']}"
+            )
+    for r in rows:
         total = sum(r["stages_ms"].values())
         print(f"\n  stages of {r['task']} at {r['num_worlds']} worlds (ms per step, profiled):")
         for k, v in sorted(r["stages_ms"].items(), key=lambda kv: -kv[1]):
@@ -110,16 +165,25 @@ def main(argv=None) -> list[dict]:
     ap.add_argument("--steps", type=int, default=None, help="timed steps (CPU 10, CUDA 100)")
     ap.add_argument("--warmup", type=int, default=3)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument(
+        "--sync-check",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="step inside no_host_sync (+ CUDA sync debug mode); default: on for CUDA",
+    )
+    ap.add_argument("--sync-steps", type=int, default=20, help="steps of the sync check")
     args = ap.parse_args(argv)
     device = args.device or default_device()
     cuda = device.startswith("cuda")
     worlds = args.worlds or (CUDA_WORLDS if cuda else CPU_WORLDS)
     steps = args.steps or (100 if cuda else 10)
+    sync_check = cuda if args.sync_check is None else args.sync_check
+    sync_steps = args.sync_steps if sync_check else 0
     rows = []
     for task in args.tasks:
         for n in worlds:
             print(f"[bench.env] {task}: {n} worlds, {steps} steps ...", flush=True)
-            rows.append(bench_env(task, n, device, steps, args.warmup))
+            rows.append(bench_env(task, n, device, steps, args.warmup, sync_steps))
     name = torch.cuda.get_device_name(0) if cuda else platform.processor() or platform.machine()
     print_table(rows, f"{device} ({name})")
     if args.json:

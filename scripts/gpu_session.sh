@@ -11,19 +11,22 @@ OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
 case "${1:-}" in
   bench)
-    python3 -m olaf.sim --device cuda:0 --worlds 4096 2>&1 | tail -4
-    python3 -m olaf.bench.physics --device cuda:0 --steps 200 --json "$OUT/bench_physics.json" 2>&1 | tail -8
-    python3 -m olaf.bench.env --device cuda:0 --steps 100 --json "$OUT/bench_env.json" 2>&1 | tail -40
+    # each stage is bounded so that one device call (600 s at most) returns what finished
+    timeout 120 python3 -m olaf.sim --device cuda:0 --worlds 4096 2>&1 | tail -4
+    timeout 180 python3 -m olaf.bench.physics --device cuda:0 --steps 200 \
+      --json "$OUT/physics_cuda.json" 2>&1 | tail -8
+    timeout 270 python3 -m olaf.bench.env --device cuda:0 --steps 100 \
+      --json "$OUT/env_cuda.json" 2>&1 | tail -40
     ;;
   bench-train)
-    python3 -m olaf.bench.train --device cuda:0 --json "$OUT/bench_train.json" 2>&1 \
+    timeout 420 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda.json" 2>&1 \
       | grep -v "^\[olaf_" | tail -16
     python3 - <<'PY' 2>&1 | tail -4
 import json, os
 from olaf.reference import bench_generator
 rows = {k: bench_generator(8192, k, device="cuda") for k in ("walk", "stand")}
 print("generator, 8192 worlds, cuda:", rows)
-json.dump(rows, open(os.path.join(os.environ.get("OUT", "/tmp/out"), "bench_generator.json"), "w"), indent=2)
+json.dump(rows, open(os.path.join(os.environ.get("OUT", "/tmp/out"), "generator_cuda.json"), "w"), indent=2)
 PY
     ;;
   train)

@@ -23,7 +23,9 @@ def env(request, robot):
     """As training builds it: no overflow check inside the step."""
     cfg = load_task(request.param, ["episode_length_s=1.0"])
     cfg = dataclasses.replace(cfg, reset=ResetCfg(0.0, 0.0, 0.0))
-    return OlafEnv(cfg, num_envs=NUM, device="cpu", robot=robot, health_check_every=0)
+    return OlafEnv(
+        cfg, num_envs=NUM, device="cpu", robot=robot, health_check_every=0, reset_by_mask=True
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -277,7 +279,9 @@ def test_an_overflow_raises_at_the_end_of_the_training_iteration(robot):
     from olaf.train_cfg import ModelCfg, RunnerCfg, TrainCfg
 
     cfg = load_task("olaf_stand", ["sim.nconmax=4"])  # far too few contacts
-    env = OlafEnv(cfg, num_envs=2, device="cpu", robot=robot, health_check_every=0)
+    env = OlafEnv(
+        cfg, num_envs=2, device="cpu", robot=robot, health_check_every=0, reset_by_mask=True
+    )
     with no_host_sync():  # the step itself never checks
         env.step(torch.zeros(2, env.num_actions))
     small = ModelCfg(hidden_dims=(16,))

@@ -143,6 +143,11 @@ class OlafEnv:
         training runner does once per iteration). The default suits play, evaluation and
         scripts, where one sync every second of simulated time costs nothing.
     episode_log_size: finished episodes the ``Episode_*`` logs average over (``EpisodeLog``).
+    reset_by_mask: how ``step`` resets its finished worlds. True: by the done mask, every step,
+        computing reset values for all worlds (no host sync; a GPU does this in the batch).
+        False: by the indices of the finished worlds, skipping steps where none finished (one
+        host sync, free on the CPU, where a mask reset of all worlds would cost more than the
+        physics). None (default): by mask on CUDA, by index on the CPU.
     """
 
     def __init__(
@@ -153,6 +158,7 @@ class OlafEnv:
         robot=None,
         health_check_every: int = 50,
         episode_log_size: int = 100,
+        reset_by_mask: bool | None = None,
     ):
         self.cfg = cfg
         self.terrain = Terrain(cfg.terrain)
@@ -173,6 +179,7 @@ class OlafEnv:
             check_every=health_check_every,
         )
         self.device = self.sim.torch_device
+        self.reset_by_mask = self.device.type == "cuda" if reset_by_mask is None else reset_by_mask
         self.dt = self.sim.dt
         self.max_episode_steps = int(round(cfg.episode_length_s / self.dt))
         self.kind = cfg.kind
@@ -266,12 +273,15 @@ class OlafEnv:
             done = terminated | truncated
             self.extras = {"log": {}, "time_outs": truncated}
         with timer("resets"):
-            # Every step, by mask, whether or not a world finished: no host sync.
+            # By mask: every step, whether or not a world finished, with no host sync. By index
+            # (CPU): only the finished worlds, and nothing when none did.
+            finished = done if self.reset_by_mask else done.nonzero().squeeze(-1)
             returns = self.rewards.episode_returns(self.cfg.episode_length_s)
             self.episode_log.add(done, torch.cat((returns, self.terminations.episode_flags()), 1))
             self.extras["log"].update(self.episode_log.means())
-            self.rewards.reset(done)
-            self.reset_worlds(done)
+            if self.reset_by_mask or len(finished):
+                self.rewards.reset(finished)
+                self.reset_worlds(finished)
         with timer("events"):
             self.events.step(self.dt)
         with timer("observations"):

@@ -19,13 +19,13 @@ the first offending call.
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import time
 import traceback
 from pathlib import Path
 
 import torch
+
+from olaf.bench.common import run_tasks, task_parser
 
 CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
@@ -158,13 +158,8 @@ def print_table(rows: list[dict], device: str) -> None:
 def main(argv=None) -> list[dict]:
     from olaf.sim import default_device
 
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--device", default=None, help="cpu or cuda:0 (default: cuda if present)")
-    ap.add_argument("--tasks", nargs="+", default=["olaf_stand", "olaf_walk"])
-    ap.add_argument("--worlds", type=int, nargs="+", default=None)
+    ap = task_parser(__doc__, warmup=3)
     ap.add_argument("--steps", type=int, default=None, help="timed steps (CPU 10, CUDA 100)")
-    ap.add_argument("--warmup", type=int, default=3)
-    ap.add_argument("--json", type=Path, default=None)
     ap.add_argument(
         "--sync-check",
         action=argparse.BooleanOptionalAction,
@@ -179,19 +174,11 @@ def main(argv=None) -> list[dict]:
     steps = args.steps or (100 if cuda else 10)
     sync_check = cuda if args.sync_check is None else args.sync_check
     sync_steps = args.sync_steps if sync_check else 0
-    rows = []
-    for task in args.tasks:
-        for n in worlds:
-            print(f"[bench.env] {task}: {n} worlds, {steps} steps ...", flush=True)
-            rows.append(bench_env(task, n, device, steps, args.warmup, sync_steps))
-    name = torch.cuda.get_device_name(0) if cuda else platform.processor() or platform.machine()
-    print_table(rows, f"{device} ({name})")
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        meta = {"device": device, "device_name": name, "torch": torch.__version__}
-        args.json.write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
-        print(f"wrote {args.json}")
-    return rows
+
+    def measure(task, n):
+        return bench_env(task, n, device, steps, args.warmup, sync_steps)
+
+    return run_tasks("bench.env", args, device, worlds, measure, print_table)
 
 
 if __name__ == "__main__":

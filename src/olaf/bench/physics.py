@@ -16,14 +16,14 @@ physics steps/s counts substeps (600 Hz), policy steps/s ``Simulator.step`` call
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import time
 from pathlib import Path
 
 import mujoco_warp as mjw
 import torch
 import warp as wp
+
+from olaf.bench.common import device_meta, run_rows
 
 CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
@@ -137,22 +137,20 @@ def main(argv=None) -> list[dict]:
     worlds = args.worlds or (CUDA_WORLDS if cuda else CPU_WORLDS)
     steps = args.steps or (200 if cuda else 10)
     robot = load_robot()
-    rows = [bench_worlds(robot, n, device, steps, args.warmup, not args.no_graph) for n in worlds]
-    print_table(rows, f"{device} ({wp.get_device(device).name})")
-
+    meta = device_meta(device) | {
+        "decimation": 12,
+        "physics_dt": float(robot.model.opt.timestep),
+    }
+    rows = run_rows(
+        "bench.physics",
+        [(n,) for n in worlds],
+        lambda n: bench_worlds(robot, n, device, steps, args.warmup, not args.no_graph),
+        args.json,
+        meta,
+        key="results",
+    )
+    print_table(rows, f"{device} ({meta['device_name']})")
     if args.json is not None:
-        meta = {
-            "device": device,
-            "device_name": wp.get_device(device).name,
-            "warp": wp.__version__,
-            "mujoco_warp": mjw.__version__,
-            "torch": torch.__version__,
-            "host": platform.node(),
-            "decimation": 12,
-            "physics_dt": float(robot.model.opt.timestep),
-        }
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"meta": meta, "results": rows}, indent=2))
         print(f"wrote {args.json}")
     return rows
 

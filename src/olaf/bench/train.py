@@ -14,16 +14,14 @@ about 114k environment steps per second end to end.
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import platform
 import tempfile
 import time
 from pathlib import Path
 
 import torch
 
+from olaf.bench.common import run_tasks, task_parser
 from olaf.bench.env import _sync, gpu_memory_used_gb
 
 CPU_WORLDS = (1, 16, 64)
@@ -105,32 +103,19 @@ def main(argv=None) -> list[dict]:
 
     from olaf.sim import default_device
 
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--device", default=None, help="cpu or cuda:0 (default: cuda if present)")
-    ap.add_argument("--tasks", nargs="+", default=["olaf_stand", "olaf_walk"])
-    ap.add_argument("--worlds", type=int, nargs="+", default=None)
+    ap = task_parser(__doc__, warmup=2)
     ap.add_argument("--iterations", type=int, default=None, help="timed (CPU 2, CUDA 10)")
-    ap.add_argument("--warmup", type=int, default=2)
-    ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     device = args.device or default_device()
     cuda = device.startswith("cuda")
     worlds = args.worlds or (CUDA_WORLDS if cuda else CPU_WORLDS)
     iterations = args.iterations or (10 if cuda else 2)
-    rows = []
-    for task in args.tasks:
-        for n in worlds:
-            print(f"[bench.train] {task}: {n} worlds, {iterations} iterations ...", flush=True)
-            rows.append(bench_ppo(task, n, device, iterations, args.warmup))
-    name = torch.cuda.get_device_name(0) if cuda else platform.processor() or platform.machine()
-    print_table(rows, f"{device} ({name})")
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        meta = {"device": device, "device_name": name, "torch": torch.__version__}
-        args.json.write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
-        print(f"wrote {args.json}")
-    return rows
+
+    def measure(task, n):
+        return bench_ppo(task, n, device, iterations, args.warmup)
+
+    return run_tasks("bench.train", args, device, worlds, measure, print_table)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,81 @@
+"""What every benchmark shares: the machine's description and the JSON file, written after each
+row so that a run cut short (a device call's time limit) still leaves what it measured."""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+import torch
+
+
+def device_meta(device: str) -> dict:
+    """Device, its name, the software versions and the host: what a reader needs to compare."""
+    import mujoco_warp as mjw
+    import warp as wp
+
+    cuda = device.startswith("cuda")
+    name = torch.cuda.get_device_name(torch.device(device)) if cuda else wp.get_device("cpu").name
+    return {
+        "device": device,
+        "device_name": name,
+        "cpu": platform.processor() or platform.machine(),
+        "warp": wp.__version__,
+        "mujoco_warp": getattr(mjw, "__version__", "unknown"),
+        "torch": torch.__version__,
+        "host": platform.node(),
+        "date": time.strftime("%Y-%m-%d"),
+    }
+
+
+def write_json(path: Path | None, meta: dict, rows: list[dict], key: str = "rows") -> None:
+    if path is None:
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps({"meta": meta, key: rows}, indent=2))
+    tmp.replace(path)
+
+
+def run_rows(
+    label: str,
+    cases: Iterable[tuple],
+    measure: Callable[..., dict],
+    json_path: Path | None,
+    meta: dict,
+    key: str = "rows",
+) -> list[dict]:
+    """measure(*case) for each case, with a progress line before and the file rewritten after."""
+    rows: list[dict] = []
+    for case in cases:
+        print(f"[{label}] {', '.join(map(str, case))} ...", flush=True)
+        rows.append(measure(*case))
+        write_json(json_path, meta, rows, key)
+    return rows
+
+
+def task_parser(doc: str, warmup: int):
+    """The arguments of the per-task benchmarks (env, train): device, tasks, worlds, file."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--device", default=None, help="cpu or cuda:0 (default: cuda if present)")
+    ap.add_argument("--tasks", nargs="+", default=["olaf_stand", "olaf_walk"])
+    ap.add_argument("--worlds", type=int, nargs="+", default=None)
+    ap.add_argument("--warmup", type=int, default=warmup)
+    ap.add_argument("--json", type=Path, default=None)
+    return ap
+
+
+def run_tasks(label: str, args, device: str, worlds, measure, print_table) -> list[dict]:
+    """measure(task, worlds) over the tasks and world counts, then the table and the file."""
+    meta = device_meta(device)
+    cases = [(task, n) for task in args.tasks for n in worlds]
+    rows = run_rows(label, cases, measure, args.json, meta)
+    print_table(rows, f"{device} ({meta['device_name']})")
+    if args.json:
+        print(f"wrote {args.json}")
+    return rows

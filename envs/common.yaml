@@ -9,6 +9,7 @@ sim:
   nconmax: null         # per-world contact / constraint buffers; null: sized from the model
   njmax: null           # (an overflow raises and names the setting to raise)
   seed: 0
+  reset_by_mask: null   # null: by mask (no host sync) on CUDA, by index on the CPU
 
 reset:                  # start around the reference at a random phase
   joint_pos_noise: 0.03 # rad

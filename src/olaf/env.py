@@ -147,7 +147,8 @@ class OlafEnv:
         computing reset values for all worlds (no host sync; a GPU does this in the batch).
         False: by the indices of the finished worlds, skipping steps where none finished (one
         host sync, free on the CPU, where a mask reset of all worlds would cost more than the
-        physics). None (default): by mask on CUDA, by index on the CPU.
+        physics). None: the task config's ``sim.reset_by_mask``, whose None means by mask
+        on CUDA, by index on the CPU.
     """
 
     def __init__(
@@ -179,6 +180,8 @@ class OlafEnv:
             check_every=health_check_every,
         )
         self.device = self.sim.torch_device
+        if reset_by_mask is None:
+            reset_by_mask = cfg.sim.reset_by_mask
         self.reset_by_mask = self.device.type == "cuda" if reset_by_mask is None else reset_by_mask
         self.dt = self.sim.dt
         self.max_episode_steps = int(round(cfg.episode_length_s / self.dt))

@@ -105,6 +105,9 @@ class SimCfg:
     nconmax: int | None = None  # contacts per world; None: the simulator's bound for Olaf
     njmax: int | None = None  # constraint rows per world; None: likewise
     seed: int = 0
+    # finished worlds reset by mask, every step, no host sync (True) or by index (False);
+    # None: by mask on CUDA, by index on the CPU (see docs/environment.md)
+    reset_by_mask: bool | None = None
 
 
 @dataclass

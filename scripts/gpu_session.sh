@@ -46,7 +46,8 @@ PY
       run=$(ls -d runs/"$task"/*/ | tail -1)
       # the newest checkpoint only: one is ~14 MB and a returned file may be at most 16 MiB
       ckpt=$(ls "$run"model_*.pt | sort -t_ -k2 -n | tail -1)
-      tar czf "$OUT/run_${task}.tgz" --exclude='model_*.pt' "$run" "$ckpt"
+      tar czf "$OUT/run_${task}.tgz" --exclude='model_*.pt' "$run"
+      cp "$ckpt" "$OUT/${task}_$(basename "$ckpt")"
     done
     ;;
   *) echo "usage: $0 bench | bench-train | train \"TASK [TASK ...]\" SECONDS [overrides]"; exit 2 ;;

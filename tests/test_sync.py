@@ -289,3 +289,22 @@ def test_an_overflow_raises_at_the_end_of_the_training_iteration(robot):
     runner = OlafRunner(OlafVecEnv(env), train, None, "cpu", {})
     with pytest.raises(SimulationOverflowError, match="raise nconmax"):
         runner.learn(1)
+
+
+def test_launches_are_counted_per_stage_and_the_mask_reset_is_the_price(env):
+    """The profile says where a GPU's kernel launches would go: every stage of the step does
+    device work, physics is one Warp graph (a handful of torch ops around it), and a reset by
+    mask computes a reset for every world each step."""
+    from olaf.profiling import launches_by_stage
+
+    by_mask = launches_by_stage(env, steps=2)
+    stages = {"actions", "physics", "reference", "terminations_rewards", "observations"}
+    assert stages <= set(by_mask) and all(by_mask[s] > 0 for s in stages)
+    assert by_mask["physics"] < 10 < by_mask["reference"]
+    env.reset_worlds(torch.arange(NUM))  # fresh episodes: none ends in the next 2 steps
+    env.reset_by_mask = False
+    try:
+        by_index = launches_by_stage(env, steps=2)
+    finally:
+        env.reset_by_mask = True
+    assert by_index.get("resets", 0) < 0.2 * by_mask["resets"]

@@ -21,6 +21,7 @@ class StageTimer:
     def __init__(self, device: torch.device, enabled: bool = False):
         self.device = torch.device(device)
         self.enabled = enabled
+        self.labelled = False  # stages as torch.profiler ranges ("stage:<name>"), no syncs
         self.total_s: dict[str, float] = defaultdict(float)
         self.count: dict[str, int] = defaultdict(int)
 
@@ -30,6 +31,10 @@ class StageTimer:
 
     @contextlib.contextmanager
     def __call__(self, stage: str):
+        if self.labelled:
+            with torch.profiler.record_function(f"stage:{stage}"):
+                yield
+            return
         if not self.enabled:
             yield
             return
@@ -46,6 +51,58 @@ class StageTimer:
 
     def mean_ms(self) -> dict[str, float]:
         return {k: 1e3 * v / max(self.count[k], 1) for k, v in self.total_s.items()}
+
+
+def launches_by_stage(env, steps: int) -> dict[str, float]:
+    """Device work items per ``env.step`` by stage, from torch.profiler: on CUDA the kernels
+    (and memcpy/memset) that torch launched inside each stage; on the CPU the ATen operators
+    that compute (views and metadata excluded), a proxy for the launches a GPU would see. Warp's
+    work is one graph launch per physics step (``sim.step``) and not counted here. On a GPU
+    each launch costs the host a few microseconds however small the batch: a step with
+    thousands of them is launch-bound until the physics outweighs it."""
+    from torch.profiler import ProfilerActivity, profile
+
+    cuda = env.device.type == "cuda"
+    activities = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if cuda else [])
+    actions = [0.3 * torch.randn(env.num_envs, env.num_actions, device=env.device)] * steps
+    env.timer.labelled = True
+    try:
+        with profile(activities=activities) as prof:
+            for a in actions:
+                env.step(a)
+            if cuda:
+                torch.cuda.synchronize(env.device)
+    finally:
+        env.timer.labelled = False
+    counts: dict[str, int] = defaultdict(int)
+
+    def walk(event, stage):
+        name = event.name
+        if name.startswith("stage:"):
+            stage = name[len("stage:") :]
+        elif stage is not None:
+            if cuda:
+                counts[stage] += len(event.kernels)
+            elif name.startswith("aten::") and not event.cpu_children and name not in _NO_WORK:
+                counts[stage] += 1
+        for child in event.cpu_children:
+            walk(child, stage)
+
+    for event in prof.events():
+        if event.cpu_parent is None:
+            walk(event, None)
+    return {k: v / steps for k, v in sorted(counts.items(), key=lambda kv: -kv[1])}
+
+
+# Leaf ATen operators that launch no device work (views, metadata, allocation).
+_NO_WORK = {
+    "aten::view", "aten::as_strided", "aten::select", "aten::slice", "aten::reshape",
+    "aten::unsqueeze", "aten::squeeze", "aten::expand", "aten::permute", "aten::t",
+    "aten::transpose", "aten::alias", "aten::empty", "aten::empty_strided", "aten::empty_like",
+    "aten::detach", "aten::lift_fresh", "aten::resolve_conj", "aten::resolve_neg",
+    "aten::_unsafe_view", "aten::unbind", "aten::split", "aten::chunk", "aten::narrow",
+    "aten::result_type", "aten::is_nonzero", "aten::size", "aten::stride", "aten::numel",
+}  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------

@@ -26,6 +26,7 @@ from pathlib import Path
 import torch
 
 from olaf.bench.common import run_tasks, task_parser
+from olaf.profiling import launches_by_stage
 
 CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
@@ -109,6 +110,7 @@ def bench_env(
     env.timer.enabled = False
     stages = env.timer.mean_ms()
     host_syncs = host_sync_check(env, sync_steps) if sync_steps > 0 else None
+    launches = launches_by_stage(env, steps=3)
     env.check_health()  # raises if a buffer overflowed: the numbers would be meaningless
 
     env_rate = num_worlds * steps / env_s
@@ -123,6 +125,8 @@ def bench_env(
         "env_ms_per_step": 1e3 * env_s / steps,
         "env_over_physics_limit": env_rate / limit,
         "stages_ms": stages,
+        # torch launches per step by stage (CPU: computing ATen ops); physics is one Warp graph
+        "launches_per_step": launches,
         "gpu_memory_used_gb": gpu_memory_used_gb(dev),
         "host_syncs_in_env_step": host_syncs,  # None: not checked
     }
@@ -150,9 +154,13 @@ def print_table(rows: list[dict], device: str) -> None:
             )
     for r in rows:
         total = sum(r["stages_ms"].values())
-        print(f"\n  stages of {r['task']} at {r['num_worlds']} worlds (ms per step, profiled):")
+        launches = r.get("launches_per_step", {})
+        print(
+            f"\n  stages of {r['task']} at {r['num_worlds']} worlds (ms per step, profiled; "
+            f"torch launches per step, {sum(launches.values()):.0f} in all):"
+        )
         for k, v in sorted(r["stages_ms"].items(), key=lambda kv: -kv[1]):
-            print(f"    {k:<22} {v:8.3f}  {100 * v / total:5.1f}%")
+            print(f"    {k:<22} {v:8.3f}  {100 * v / total:5.1f}%  {launches.get(k, 0):6.0f}")
 
 
 def main(argv=None) -> list[dict]:

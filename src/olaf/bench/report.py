@@ -70,12 +70,13 @@ def stages_table(data: dict) -> str:
     for task in dict.fromkeys(r["task"] for r in data["rows"]):
         r = max((r for r in data["rows"] if r["task"] == task), key=lambda r: r["num_worlds"])
         total = sum(r["stages_ms"].values())
+        launches = r.get("launches_per_step", {})
         rows = [
-            [k, f"{v:.3f}", _pct(v / total)]
+            [k, f"{v:.3f}", _pct(v / total), f"{launches[k]:.0f}" if k in launches else "-"]
             for k, v in sorted(r["stages_ms"].items(), key=lambda kv: -kv[1])
         ]
         out.append(f"{task}, {r['num_worlds']:,} worlds (ms per step, profiled pass):\n\n")
-        out.append(_table(["stage", "ms", "share"], rows) + "\n")
+        out.append(_table(["stage", "ms", "share", "torch launches"], rows) + "\n")
     return "".join(out).rstrip("\n") + "\n"
 
 

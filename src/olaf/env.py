@@ -242,6 +242,12 @@ class OlafEnv:
         self.events.apply("startup", all_ids)
         self.reset_worlds(all_ids)
         self.observations = ObservationManager(cfg.observations, self)
+        self._managers, self._observe = self.managers_step, self.observations.compute
+        if cfg.sim.compile:
+            # fixed shapes: one graph each, compiled at the first step (dynamo guards on the
+            # config values the managers branch on, so a changed weight recompiles)
+            self._managers = torch.compile(self.managers_step, dynamic=False)
+            self._observe = torch.compile(self.observations.compute, dynamic=False)
         self.obs = self.observations.compute()
 
     # -----------------------------------------------------------------------------------------
@@ -261,20 +267,13 @@ class OlafEnv:
             self.sim.step(self.q_default + self.action_scale * a)
             self.episode_step += 1
 
-        with timer("path_frame_commands"):
-            self.advance_phase_and_path_frame()
-            self.commands.step(self.dt)
-        with timer("state"):
-            self.read_state()
-        with timer("reference"):
-            self.ref = self.reference(self.path_frame, self.commands.command, self.phase)
-
-        with timer("terminations_rewards"):
-            terminated, truncated = self.terminations.compute()
-            # a diverged world's state is garbage: it ends, and its reward is 0, never NaN
-            reward = self.rewards.compute(valid=~self.sim.views.diverged)
-            done = terminated | truncated
-            self.extras = {"log": {}, "time_outs": truncated}
+        if self._managers is self.managers_step:
+            terminated, truncated, reward = self._managers()  # times its own stages
+        else:
+            with timer("managers_compiled"):  # one compiled graph: its stages are fused
+                terminated, truncated, reward = self._managers()
+        done = terminated | truncated
+        self.extras = {"log": {}, "time_outs": truncated}
         with timer("resets"):
             # By mask: every step, whether or not a world finished, with no host sync. By index
             # (CPU): only the finished worlds, and nothing when none did.
@@ -288,8 +287,24 @@ class OlafEnv:
         with timer("events"):
             self.events.step(self.dt)
         with timer("observations"):
-            self.obs = self.observations.compute()
+            self.obs = self._observe()
         return self.obs, reward, terminated, truncated, self.extras
+
+    def managers_step(self):
+        """What follows physics, up to the resets: pure torch (``sim.compile`` compiles it)."""
+        timer = self.timer
+        with timer("path_frame_commands"):
+            self.advance_phase_and_path_frame()
+            self.commands.step(self.dt)
+        with timer("state"):
+            self.read_state()
+        with timer("reference"):
+            self.ref = self.reference(self.path_frame, self.commands.command, self.phase)
+        with timer("terminations_rewards"):
+            terminated, truncated = self.terminations.compute()
+            # a diverged world's state is garbage: it ends, and its reward is 0, never NaN
+            reward = self.rewards.compute(valid=~self.sim.views.diverged)
+        return terminated, truncated, reward
 
     def advance_phase_and_path_frame(self) -> None:
         if self.kind == "walk":

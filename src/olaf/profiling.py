@@ -67,6 +67,7 @@ def launches_by_stage(env, steps: int) -> dict[str, float]:
     actions = [0.3 * torch.randn(env.num_envs, env.num_actions, device=env.device)] * steps
     env.timer.labelled = True
     try:
+        env.step(actions[0])  # labels change what a compiled step traces: recompile it here
         with profile(activities=activities) as prof:
             for a in actions:
                 env.step(a)

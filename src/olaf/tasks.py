@@ -108,6 +108,10 @@ class SimCfg:
     # finished worlds reset by mask, every step, no host sync (True) or by index (False);
     # None: by mask on CUDA, by index on the CPU (see docs/environment.md)
     reset_by_mask: bool | None = None
+    # torch.compile the managers between physics and resets (path frame, commands, state,
+    # reference, terminations, rewards) and the observations: a few fused kernels instead of
+    # about a thousand small launches per step; costs a compile (tens of seconds) at start
+    compile: bool = False
 
 
 @dataclass

@@ -70,10 +70,15 @@ def task_parser(doc: str, warmup: int):
     return ap
 
 
-def run_tasks(label: str, args, device: str, worlds, measure, print_table) -> list[dict]:
-    """measure(task, worlds) over the tasks and world counts, then the table and the file."""
+def run_tasks(
+    label: str, args, device: str, worlds, measure, print_table, variants=None
+) -> list[dict]:
+    """measure(task, worlds[, variant]) over the tasks, world counts (and variants), then the
+    table and the file."""
     meta = device_meta(device)
     cases = [(task, n) for task in args.tasks for n in worlds]
+    if variants is not None:
+        cases = [(*c, v) for c in cases for v in variants]
     rows = run_rows(label, cases, measure, args.json, meta)
     print_table(rows, f"{device} ({meta['device_name']})")
     if args.json:

@@ -81,13 +81,20 @@ def host_sync_check(env, steps: int) -> str:
 
 
 def bench_env(
-    task: str, num_worlds: int, device: str, steps: int, warmup: int, sync_steps: int = 0
+    task: str,
+    num_worlds: int,
+    device: str,
+    steps: int,
+    warmup: int,
+    sync_steps: int = 0,
+    compiled: bool = False,
 ) -> dict:
     from olaf.bench.physics import bench_worlds
     from olaf.env import make_env
 
     # as training runs it: no overflow check inside the step; one at the end (below)
-    env = make_env(task, num_envs=num_worlds, device=device, health_check_every=0)
+    overrides = [f"sim.compile={str(compiled).lower()}"]
+    env = make_env(task, overrides, num_envs=num_worlds, device=device, health_check_every=0)
     dev = env.device
     physics = bench_worlds(
         env.robot, num_worlds, device, steps=steps, warmup=warmup, use_graph=True
@@ -118,6 +125,7 @@ def bench_env(
     return {
         "task": task,
         "num_worlds": num_worlds,
+        "compiled": compiled,
         "steps": steps,
         "bare_physics_steps_per_s": physics["bare_physics_steps_per_s"],
         "sim_policy_steps_per_s": physics["full_policy_steps_per_s"],
@@ -135,14 +143,15 @@ def bench_env(
 def print_table(rows: list[dict], device: str) -> None:
     print(f"\nOlaf environment step on {device} (rates summed over worlds)")
     head = (
-        f"{'task':>11} {'worlds':>7} {'bare phys/s':>13} {'sim steps/s':>12} {'env steps/s':>12} "
-        f"{'ms/step':>8} {'env/limit':>9}"
+        f"{'task':>11} {'worlds':>7} {'comp':>5} {'bare phys/s':>13} {'sim steps/s':>12} "
+        f"{'env steps/s':>12} {'ms/step':>8} {'env/limit':>9}"
     )
     print(head)
     print("-" * len(head))
     for r in rows:
         print(
-            f"{r['task']:>11} {r['num_worlds']:>7d} {r['bare_physics_steps_per_s']:>13,.0f} "
+            f"{r['task']:>11} {r['num_worlds']:>7d} {'yes' if r.get('compiled') else 'no':>5} "
+            f"{r['bare_physics_steps_per_s']:>13,.0f} "
             f"{r['sim_policy_steps_per_s']:>12,.0f} {r['env_steps_per_s']:>12,.0f} "
             f"{r['env_ms_per_step']:>8.2f} {100 * r['env_over_physics_limit']:>8.1f}%"
         )
@@ -175,6 +184,12 @@ def main(argv=None) -> list[dict]:
         help="step inside no_host_sync (+ CUDA sync debug mode); default: on for CUDA",
     )
     ap.add_argument("--sync-steps", type=int, default=20, help="steps of the sync check")
+    ap.add_argument(
+        "--compile",
+        choices=("off", "on", "both"),
+        default=None,
+        help="sim.compile (torch.compile the managers); default: both on CUDA, off on the CPU",
+    )
     args = ap.parse_args(argv)
     device = args.device or default_device()
     cuda = device.startswith("cuda")
@@ -183,10 +198,14 @@ def main(argv=None) -> list[dict]:
     sync_check = cuda if args.sync_check is None else args.sync_check
     sync_steps = args.sync_steps if sync_check else 0
 
-    def measure(task, n):
-        return bench_env(task, n, device, steps, args.warmup, sync_steps)
+    variants = {"off": [False], "on": [True], "both": [False, True]}[
+        args.compile or ("both" if cuda else "off")
+    ]
 
-    return run_tasks("bench.env", args, device, worlds, measure, print_table)
+    def measure(task, n, compiled):
+        return bench_env(task, n, device, steps, args.warmup, sync_steps, compiled)
+
+    return run_tasks("bench.env", args, device, worlds, measure, print_table, variants)
 
 
 if __name__ == "__main__":

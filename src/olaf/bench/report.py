@@ -52,6 +52,7 @@ def env_table(data: dict) -> str:
         [
             r["task"],
             f"{r['num_worlds']:,}",
+            "yes" if r.get("compiled") else "no",
             f"{r['bare_physics_steps_per_s'] / 12:,.0f}",
             f"{r['sim_policy_steps_per_s']:,.0f}",
             f"{r['env_steps_per_s']:,.0f}",
@@ -60,22 +61,29 @@ def env_table(data: dict) -> str:
         ]
         for r in data["rows"]
     ]
-    head = ["task", "worlds", "physics limit (bare / 12)", "sim steps/s", "env steps/s"]
+    head = ["task", "worlds", "compiled", "physics limit (bare / 12)", "sim steps/s", "env steps/s"]
     return _table(head + ["ms per step", "env / limit"], rows)
 
 
 def stages_table(data: dict) -> str:
     """Profile by stage of the largest world count of each task."""
     out = []
-    for task in dict.fromkeys(r["task"] for r in data["rows"]):
-        r = max((r for r in data["rows"] if r["task"] == task), key=lambda r: r["num_worlds"])
+
+    def key(r):
+        return r["task"], r.get("compiled", False)
+
+    for task, compiled in dict.fromkeys(map(key, data["rows"])):
+        r = max(
+            (r for r in data["rows"] if key(r) == (task, compiled)), key=lambda r: r["num_worlds"]
+        )
         total = sum(r["stages_ms"].values())
         launches = r.get("launches_per_step", {})
         rows = [
             [k, f"{v:.3f}", _pct(v / total), f"{launches[k]:.0f}" if k in launches else "-"]
             for k, v in sorted(r["stages_ms"].items(), key=lambda kv: -kv[1])
         ]
-        out.append(f"{task}, {r['num_worlds']:,} worlds (ms per step, profiled pass):\n\n")
+        how = ", compiled" if compiled else ""
+        out.append(f"{task}, {r['num_worlds']:,} worlds{how} (ms per step, profiled pass):\n\n")
         out.append(_table(["stage", "ms", "share", "torch launches"], rows) + "\n")
     return "".join(out).rstrip("\n") + "\n"
 

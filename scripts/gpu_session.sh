@@ -23,8 +23,8 @@ case "${1:-}" in
     # the issue floors only, when device time is short: physics at every size, env at 8192
     timeout 150 python3 -m olaf.bench.physics --device cuda:0 --steps 200 \
       --json "$OUT/physics_cuda.json" 2>&1 | tail -8
-    timeout 200 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
-      --json "$OUT/env_cuda.json" 2>&1 | tail -34
+    timeout 330 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
+      --json "$OUT/env_cuda.json" 2>&1 | grep -v "^\[bench" | tail -60
     ;;
   bench-train)
     timeout 420 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda.json" 2>&1 \

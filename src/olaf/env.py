@@ -267,7 +267,7 @@ class OlafEnv:
             self.sim.step(self.q_default + self.action_scale * a)
             self.episode_step += 1
 
-        if self._managers is self.managers_step:
+        if not self.cfg.sim.compile:
             terminated, truncated, reward = self._managers()  # times its own stages
         else:
             with timer("managers_compiled"):  # one compiled graph: its stages are fused

@@ -21,6 +21,8 @@ def test_shipped_policy_is_the_actor_only_and_its_onnx_matches(tmp_path_factory,
     assert set(data) == {"actor_state_dict", "iter", "infos"}
     record = data["infos"]["training"]
     assert record["iterations"] == 2 and record["gpu"] == "test"
+    # the training run recorded its own wall time and device (resumes add up)
+    assert 0 < record["wall_s"] < 600 and data["infos"]["train_devices"] == ["cpu"]
     assert record["env_steps"] == 2 * 24 * data["infos"]["num_envs"] == 2 * 24 * 4
     # the shipped file is much smaller than the training checkpoint it came from
     assert files["policy"].stat().st_size < 0.3 * (run_dir / "model_2.pt").stat().st_size

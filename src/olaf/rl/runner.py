@@ -22,6 +22,7 @@ import math
 import os
 import signal
 import statistics
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -246,7 +247,7 @@ class OlafRunner(OnPolicyRunner):
             return None
         data = self.alg.save()
         data["iter"] = self.current_learning_iteration  # rsl-rl's 0-based index of the last one
-        data["infos"] = {**self.infos, **(infos or {})}
+        data["infos"] = {**self.infos, **self.run_record(), **(infos or {})}
         out = self.log_path / f"model_{self.current_learning_iteration + 1}.pt"
         return save_atomic(data, out)
 
@@ -254,6 +255,21 @@ class OlafRunner(OnPolicyRunner):
         """Resume from a loaded checkpoint dict: weights, normalizers, optimizer, iteration."""
         self.alg.load(data, None, strict=True)
         self.current_learning_iteration = int(data["iter"])
+        self._wall_before = float(data["infos"].get("train_wall_s", 0.0))
+        self._devices_before = list(data["infos"].get("train_devices", []))
+
+    def run_record(self) -> dict:
+        """Training wall time (resumes included) and the devices it ran on, for the record."""
+        dev = torch.device(self.device)
+        name = torch.cuda.get_device_name(dev) if dev.type == "cuda" else "cpu"
+        name = f"{self.gpu_world_size} x {name}" if self.gpu_world_size > 1 else name
+        devices = getattr(self, "_devices_before", [])
+        started = getattr(self, "_started", None)
+        wall = getattr(self, "_wall_before", 0.0)
+        return {
+            "train_wall_s": wall + (time.time() - started if started else 0.0),
+            "train_devices": devices if devices[-1:] == [name] else [*devices, name],
+        }
 
     def ranks_agree(self) -> bool:
         """Multi-process runs: every rank holds the same actor weights (gradients were averaged)."""
@@ -275,6 +291,7 @@ class OlafRunner(OnPolicyRunner):
         if remaining <= 0:
             return "done"
         self._last_done = total_iterations
+        self._started = time.time()
         OlafLogger.stop_requested = False
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
 

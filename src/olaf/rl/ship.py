@@ -104,8 +104,8 @@ def ship(
         "iterations": iterations,
         "env_steps": iterations * train["runner"]["num_steps_per_env"] * num_envs,
         "num_envs": num_envs,
-        "gpu": gpu,
-        "wall_s": wall_s,
+        "gpu": gpu or " + ".join(infos.get("train_devices", [])),
+        "wall_s": wall_s if wall_s is not None else infos.get("train_wall_s"),
         "run": run_dir.name,
         "checkpoint": ckpt.name,
     }
@@ -136,8 +136,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("checkpoint", help="model_<n>.pt or a run directory (its newest checkpoint)")
     ap.add_argument("--out", type=Path, default=POLICY_DIR, help="default: policies/")
     ap.add_argument("--figures", type=Path, default=REPO_ROOT / "docs" / "figures")
-    ap.add_argument("--gpu", default="", help="the GPU it was trained on, for the record")
-    ap.add_argument("--wall-s", type=float, default=None, help="training wall time, seconds")
+    ap.add_argument("--gpu", default="", help="the device, if not the checkpoint's record")
+    ap.add_argument("--wall-s", type=float, default=None, help="likewise the wall time, s")
     args = ap.parse_args(argv)
     try:
         files = ship(args.checkpoint, args.out, args.figures, args.gpu, args.wall_s)

@@ -42,20 +42,25 @@ PY
     tasks=$2; secs=$3; shift 3
     for task in $tasks; do
       # A carried runs/<task>/<run>/ (RESUME=1) continues where the last session stopped.
-      prev=$(ls -d runs/"$task"/*/ 2>/dev/null | tail -1)
+      prev=$(ls -d runs/"$task"/*/ 2>/dev/null | sort | tail -1)
       args=(task="$task")
       [ -n "${RESUME:-}" ] && [ -n "$prev" ] && args=(resume="$prev")
       # SIGINT is the trainer's Ctrl-C: it finishes the iteration, saves a checkpoint, exits 0.
-      ( timeout -s INT "$secs" python3 train.py "${args[@]}" "$@" > "$OUT/train_$task.log" 2>&1 ) &
+      # (-k: a trainer that does not stop within a minute of the signal is killed)
+      ( timeout -s INT -k 60 "$secs" python3 train.py "${args[@]}" "$@" \
+          > "$OUT/train_$task.log" 2>&1 ) &
     done
     wait
     for task in $tasks; do
       grep -v "^\s*$" "$OUT/train_$task.log" | tail -25
-      run=$(ls -d runs/"$task"/*/ | tail -1)
-      # the newest checkpoint only: one is ~14 MB and a returned file may be at most 16 MiB
-      ckpt=$(ls "$run"model_*.pt | sort -t_ -k2 -n | tail -1)
+      run=$(ls -d runs/"$task"/*/ 2>/dev/null | sort | tail -1)
+      [ -n "$run" ] || { echo "no run directory for $task"; continue; }
       tar czf "$OUT/run_${task}.tgz" --exclude='model_*.pt' "$run"
-      cp "$ckpt" "$OUT/${task}_$(basename "$ckpt")"
+      # the newest checkpoint only (by its number): one is ~14 MB, a returned file <= 16 MiB;
+      # scripts/gpu_unpack.sh puts it back into its run directory here
+      n=$(ls "$run" | sed -n 's/^model_\([0-9]*\)\.pt$/\1/p' | sort -n | tail -1)
+      if [ -n "$n" ]; then cp "${run}model_$n.pt" "$OUT/${task}_model_$n.pt"
+      else echo "$task: no checkpoint was saved"; fi
     done
     ;;
   *) echo "usage: $0 bench | bench-floors | bench-train | train \"TASK [TASK ...]\" SECONDS [overrides]"; exit 2 ;;

@@ -67,3 +67,41 @@ def test_play_names_the_missing_shipped_policy():
     assert out.returncode == 2
     assert "no policy shipped for olaf_walk_flat" in out.stderr
     assert "python train.py task=olaf_walk_flat" in out.stderr
+
+
+def test_a_shipped_policy_is_not_resumed_or_shipped_again_and_runs_in_the_runtime(
+    tmp_path_factory, tmp_path
+):
+    from olaf.rl.checkpoint import CheckpointError
+    from olaf.rl.ship import ship
+
+    run_dir, _ = trained_run(tmp_path_factory, "olaf_stand")
+    files = ship(run_dir, out_dir=tmp_path / "policies", figures=None)
+    out = run("train.py", f"resume={files['policy']}")
+    assert out.returncode == 2 and "is a shipped policy" in out.stderr
+    assert run_dir.name in out.stderr  # it names the run to resume instead
+    try:
+        ship(files["policy"], out_dir=tmp_path / "again")
+        raise AssertionError("shipping a shipped policy must fail")
+    except CheckpointError as e:
+        assert "shipped already" in str(e)
+    out = run(
+        "play.py", str(files["policy"]), "--runtime", "--show", "idle", "--duration", "0.2"
+    )  # fmt: skip
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
+    assert "ran 0.20 s of show" in out.stdout and "no stand policy given" not in out.stderr
+
+
+def test_a_task_name_is_not_shadowed_by_a_folder_without_checkpoints(tmp_path, monkeypatch):
+    from olaf.rl.checkpoint import CheckpointError, resolve_checkpoint
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "olaf_walk_flat").mkdir()  # e.g. runs/<task> itself, seen from runs/
+    try:
+        resolve_checkpoint("olaf_walk_flat")
+    except CheckpointError as e:
+        assert "no policy shipped for olaf_walk_flat" in str(e)
+    else:
+        from olaf.paths import POLICY_DIR
+
+        assert (POLICY_DIR / "olaf_walk_flat.pt").exists()

@@ -106,7 +106,10 @@ def resolve_checkpoint(path: str | Path) -> Path:
     """A checkpoint file, a run directory (its newest ``model_<n>.pt``), or a task name: the
     policy shipped for it in ``policies/``."""
     p = Path(path).expanduser()
-    if not p.exists() and not p.suffix and len(p.parts) == 1:
+    # a bare task name, unless it names a file or a run directory here (a folder of that name
+    # without checkpoints, e.g. runs/<task> itself when run from runs/, does not count)
+    here = p.is_file() or (p.is_dir() and newest_checkpoint(p) is not None)
+    if not here and not p.suffix and len(p.parts) == 1:
         from olaf.tasks import available_tasks
 
         if str(path) in available_tasks():

@@ -120,6 +120,11 @@ def task_config(data: dict, overrides: list[str]):
     return apply_overrides(cfg, task_ov)
 
 
+def is_shipped(data: dict) -> bool:
+    """A policy from ``python -m olaf.rl.ship`` (actor only, exports beside it)."""
+    return "training" in data["infos"]
+
+
 def load_actor(data: dict, obs, num_actions: int):
     from olaf.rl.export import make_actor
     from olaf.train_cfg import TrainCfg
@@ -135,8 +140,8 @@ def main(argv: list[str]) -> int:
     ckpt, data = load_checkpoint(args.checkpoint)
     cfg = task_config(data, overrides)
     run_dir = run_dir_of(ckpt)
-    if "training" in data["infos"]:
-        # a shipped policy: its exports are shipped too, and nothing is written into the repo
+    if is_shipped(data):
+        # its exports are shipped beside it, and nothing is written into the repository
         run_dir = Path("runs") / "play"
         run_dir.mkdir(parents=True, exist_ok=True)
         args.no_export = args.no_export or not args.export_only
@@ -343,12 +348,14 @@ def run_in_runtime(argv: list[str]) -> int:
     deployment loop (C MuJoCo, one world, the animation engine; ``python -m olaf.runtime``)."""
     i = argv.index("--runtime")
     ours, runtime_args = argv[:i], argv[i + 1 :]
+    from olaf.runtime.__main__ import main as runtime_main
+
+    ckpt, data = load_checkpoint(parse_args(ours)[0].checkpoint)
+    if is_shipped(data):  # its ONNX export lies beside it
+        return runtime_main([str(ckpt.with_suffix(".onnx")), *runtime_args])
     code = main([*ours, "--export-only"])
     if code:
         return code
-    ckpt, _ = load_checkpoint(parse_args(ours)[0].checkpoint)
-    from olaf.runtime.__main__ import main as runtime_main
-
     return runtime_main([str(run_dir_of(ckpt) / "exported"), *runtime_args])
 
 

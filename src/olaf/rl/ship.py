@@ -94,6 +94,11 @@ def ship(
 ) -> dict[str, Path]:
     ckpt, data = load_checkpoint(checkpoint)
     infos = data["infos"]
+    if "training" in infos:
+        raise CheckpointError(
+            f"{ckpt} is shipped already; ship the run it came from (runs/{infos['task']}/"
+            f"{infos['training']['run']})"
+        )
     task = infos["task"]
     run_dir = run_dir_of(ckpt)
     curve = read_curve(run_dir)

@@ -71,6 +71,12 @@ def resolve_configs(overrides: list[str]) -> tuple[TaskCfg, TrainCfg, tuple[Path
     if not cli_train.resume:
         return load_task(cli_train.task, task_ov), cli_train, None
     ckpt, data = load_checkpoint(cli_train.resume)
+    if "training" in data["infos"]:
+        raise CheckpointError(
+            f"{ckpt} is a shipped policy (actor only, no critic or optimizer) and cannot be "
+            f"resumed; resume the run it came from (runs/{data['infos']['task']}/"
+            f"{data['infos']['training']['run']})"
+        )
     saved = data["infos"]["config"]
     asked = [parse_override(o)[1] for o in train_ov if parse_override(o)[0] == "task"]
     if asked and asked[-1] != data["infos"]["task"]:

@@ -23,6 +23,7 @@ steps, or, in training, once per PPO iteration (``health_check_every=0``; see ``
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from dataclasses import dataclass
 
@@ -135,6 +136,10 @@ class JointIndex:
         self.neck = torch.tensor([names.index(j) for j in robot.groups["neck"]], device=device)
 
 
+def _untimed(stage: str):
+    return contextlib.nullcontext()
+
+
 class OlafEnv:
     """Batched Olaf task (standing or walking) built from a TaskCfg.
 
@@ -245,7 +250,11 @@ class OlafEnv:
         self._managers, self._observe = self.managers_step, self.observations.compute
         if cfg.sim.compile:
             # fixed shapes: one graph each, compiled at the first step (dynamo guards on the
-            # config values the managers branch on, so a changed weight recompiles)
+            # config values the managers branch on, so a changed weight recompiles). Every env
+            # of a process shares one cache per function (8 entries by default, then dynamo
+            # falls back to eager without a word): leave room for several envs and stage timers.
+            dynamo_cfg = torch._dynamo.config
+            dynamo_cfg.recompile_limit = max(dynamo_cfg.recompile_limit, 64)
             self._managers = torch.compile(self.managers_step, dynamic=False)
             self._observe = torch.compile(self.observations.compute, dynamic=False)
         self.obs = self.observations.compute()
@@ -291,8 +300,9 @@ class OlafEnv:
         return self.obs, reward, terminated, truncated, self.extras
 
     def managers_step(self):
-        """What follows physics, up to the resets: pure torch (``sim.compile`` compiles it)."""
-        timer = self.timer
+        """What follows physics, up to the resets: pure torch (``sim.compile`` compiles it, and
+        then times it as one stage: its stages are fused)."""
+        timer = self.timer if not self.cfg.sim.compile else _untimed
         with timer("path_frame_commands"):
             self.advance_phase_and_path_frame()
             self.commands.step(self.dt)

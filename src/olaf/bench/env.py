@@ -46,20 +46,32 @@ def gpu_memory_used_gb(device: torch.device) -> float | None:
 
 def host_sync_check(env, steps: int) -> str:
     """Step ``env`` ``steps`` times with random actions inside ``no_host_sync`` (and CUDA's sync
-    debug mode "error" on a GPU); "none", or the first call that synchronised and where."""
+    debug mode "error" on a GPU); "none", or the first call that synchronised and where.
+
+    A compiled environment (``sim.compile``) is checked by CUDA's sync debug mode alone: the
+    guard swaps torch functions, which the compiled graphs guard on, so inside it they would be
+    compiled again (the compile itself then runs under the guard) and the code checked would not
+    be the code that trains. On the CPU that leaves nothing to check for it."""
+    import contextlib
+
     from olaf.profiling import HostSyncError, no_host_sync
 
     dev = env.device
     cuda = dev.type == "cuda"
     actions = [0.3 * torch.randn(env.num_envs, env.num_actions, device=dev) for _ in range(steps)]
-    check_every, timer = env.sim.check_every, env.timer.enabled
+    check_every, timer, by_mask = env.sim.check_every, env.timer.enabled, env.reset_by_mask
     env.sim.check_every, env.timer.enabled = 0, False  # a periodic check would sync by design
+    env.reset_by_mask = True  # the GPU's reset path (the CPU's resets by index, with a sync)
+    compiled = env.cfg.sim.compile
+    if compiled and not cuda:
+        env.sim.check_every, env.timer.enabled, env.reset_by_mask = check_every, timer, by_mask
+        return "not checked (compiled: CUDA's sync debug mode only, on a GPU)"
     _sync(dev)
-    result = "none"
+    result = "none" if not compiled else "none (CUDA sync debug mode)"
     try:
         if cuda:
             torch.cuda.set_sync_debug_mode("error")
-        with no_host_sync():
+        with contextlib.nullcontext() if compiled else no_host_sync():
             for a in actions:
                 env.step(a)
     except (HostSyncError, RuntimeError) as e:
@@ -76,7 +88,7 @@ def host_sync_check(env, steps: int) -> str:
     finally:
         if cuda:
             torch.cuda.set_sync_debug_mode(0)
-        env.sim.check_every, env.timer.enabled = check_every, timer
+        env.sim.check_every, env.timer.enabled, env.reset_by_mask = check_every, timer, by_mask
     return result
 
 
@@ -92,6 +104,8 @@ def bench_env(
     from olaf.bench.physics import bench_worlds
     from olaf.env import make_env
 
+    if compiled:  # every env shares the compiled functions' cache: start each row afresh
+        torch._dynamo.reset()
     # as training runs it: no overflow check inside the step; one at the end (below)
     overrides = [f"sim.compile={str(compiled).lower()}"]
     env = make_env(task, overrides, num_envs=num_worlds, device=device, health_check_every=0)
@@ -112,6 +126,7 @@ def bench_env(
     env_s = time.perf_counter() - t0
 
     env.timer.enabled = True
+    run(1)  # a compiled step recompiles for the timer's syncs: not inside the timed pass
     env.timer.reset()
     run(steps)
     env.timer.enabled = False

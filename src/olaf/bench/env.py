@@ -156,35 +156,11 @@ def bench_env(
 
 
 def print_table(rows: list[dict], device: str) -> None:
-    print(f"\nOlaf environment step on {device} (rates summed over worlds)")
-    head = (
-        f"{'task':>11} {'worlds':>7} {'comp':>5} {'bare phys/s':>13} {'sim steps/s':>12} "
-        f"{'env steps/s':>12} {'ms/step':>8} {'env/limit':>9}"
-    )
-    print(head)
-    print("-" * len(head))
-    for r in rows:
-        print(
-            f"{r['task']:>11} {r['num_worlds']:>7d} {'yes' if r.get('compiled') else 'no':>5} "
-            f"{r['bare_physics_steps_per_s']:>13,.0f} "
-            f"{r['sim_policy_steps_per_s']:>12,.0f} {r['env_steps_per_s']:>12,.0f} "
-            f"{r['env_ms_per_step']:>8.2f} {100 * r['env_over_physics_limit']:>8.1f}%"
-        )
-    for r in rows:
-        if r.get("host_syncs_in_env_step") is not None:
-            print(
-                f"  {r['task']} at {r['num_worlds']} worlds: host syncs in env.step: "
-                f"{r['host_syncs_in_env_step']}"
-            )
-    for r in rows:
-        total = sum(r["stages_ms"].values())
-        launches = r.get("launches_per_step", {})
-        print(
-            f"\n  stages of {r['task']} at {r['num_worlds']} worlds (ms per step, profiled; "
-            f"torch launches per step, {sum(launches.values()):.0f} in all):"
-        )
-        for k, v in sorted(r["stages_ms"].items(), key=lambda kv: -kv[1]):
-            print(f"    {k:<22} {v:8.3f}  {100 * v / total:5.1f}%  {launches.get(k, 0):6.0f}")
+    from olaf.bench.report import env_table, stages_table
+
+    print(f"\nOlaf environment step on {device} (rates summed over worlds)\n")
+    print(env_table({"rows": rows}))
+    print(stages_table({"rows": rows}, every_row=True))
 
 
 def main(argv=None) -> list[dict]:

@@ -101,20 +101,10 @@ def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, u
 
 
 def print_table(rows: list[dict], device: str) -> None:
-    print(f"\nOlaf physics throughput on {device} (summed over worlds)")
-    head = (
-        f"{'worlds':>7} {'bare phys/s':>13} {'full phys/s':>13} {'policy/s':>11} "
-        f"{'ms/step':>9} {'overhead':>9} {'ref f ms':>9}"
-    )
-    print(head)
-    print("-" * len(head))
-    for r in rows:
-        print(
-            f"{r['num_worlds']:>7d} {r['bare_physics_steps_per_s']:>13,.0f} "
-            f"{r['full_physics_steps_per_s']:>13,.0f} {r['full_policy_steps_per_s']:>11,.0f} "
-            f"{r['full_ms_per_policy_step']:>9.2f} {100 * r['pipeline_overhead']:>8.1f}% "
-            f"{r['reference_ms']:>9.3f}"
-        )
+    from olaf.bench.report import physics_table
+
+    print(f"\nOlaf physics throughput on {device} (summed over worlds)\n")
+    print(physics_table({"results": rows}))
 
 
 def main(argv=None) -> list[dict]:

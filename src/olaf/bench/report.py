@@ -1,4 +1,5 @@
-"""Benchmark JSON -> the Markdown tables of docs/performance.md, so the docs quote the files.
+"""Benchmark rows -> Markdown tables: what the benchmarks print and what docs/performance.md
+quotes are the same tables, made here.
 
     python -m olaf.bench.report docs/bench/physics_cuda.json       # print the table
     python -m olaf.bench.report --update docs/performance.md       # refill every marked table
@@ -15,6 +16,9 @@ import json
 import re
 import sys
 from pathlib import Path
+
+# The paper: 8192 worlds x 24 steps x 100k iterations in "about two days" on one RTX 4090
+PAPER_STEPS_PER_S = 8192 * 24 * 100_000 / (2 * 86400)  # ~114k env steps/s end to end
 
 MARKER = re.compile(
     r"(<!-- bench:(?P<name>[\w.-]+)(?P<stages>:stages)? -->\n)(?P<body>.*?)(<!-- /bench -->)", re.S
@@ -40,11 +44,12 @@ def physics_table(data: dict) -> str:
             f"{r['full_policy_steps_per_s']:,.0f}",
             f"{r['full_ms_per_policy_step']:.2f}",
             _pct(r["full_physics_steps_per_s"] / r["bare_physics_steps_per_s"]),
+            f"{r['reference_ms']:.3f}" if "reference_ms" in r else "-",
         ]
         for r in data["results"]
     ]
     head = ["worlds", "bare physics steps/s", "full physics steps/s", "policy steps/s"]
-    return _table(head + ["ms per policy step", "full / bare"], rows)
+    return _table(head + ["ms per policy step", "full / bare", "reference f ms"], rows)
 
 
 def env_table(data: dict) -> str:
@@ -58,24 +63,24 @@ def env_table(data: dict) -> str:
             f"{r['env_steps_per_s']:,.0f}",
             f"{r['env_ms_per_step']:.2f}",
             _pct(r["env_over_physics_limit"]),
+            r.get("host_syncs_in_env_step") or "not checked",
         ]
         for r in data["rows"]
     ]
     head = ["task", "worlds", "compiled", "physics limit (bare / 12)", "sim steps/s", "env steps/s"]
-    return _table(head + ["ms per step", "env / limit"], rows)
+    return _table(head + ["ms per step", "env / limit", "host syncs in env.step"], rows)
 
 
-def stages_table(data: dict) -> str:
-    """Profile by stage of the largest world count of each task."""
+def stages_table(data: dict, every_row: bool = False) -> str:
+    """Profile by stage of the largest world count of each task (of every row: ``every_row``)."""
     out = []
-
-    def key(r):
-        return r["task"], r.get("compiled", False)
-
-    for task, compiled in dict.fromkeys(map(key, data["rows"])):
-        r = max(
-            (r for r in data["rows"] if key(r) == (task, compiled)), key=lambda r: r["num_worlds"]
-        )
+    largest: dict[tuple, dict] = {}
+    for r in data["rows"]:
+        key = r["task"], r.get("compiled", False)
+        if key not in largest or r["num_worlds"] > largest[key]["num_worlds"]:
+            largest[key] = r
+    for r in data["rows"] if every_row else largest.values():
+        task, compiled = r["task"], r.get("compiled", False)
         total = sum(r["stages_ms"].values())
         launches = r.get("launches_per_step", {})
         rows = [
@@ -97,12 +102,13 @@ def train_table(data: dict) -> str:
             f"{r['learn_s_per_iteration']:.3f}",
             f"{r['collect_steps_per_s']:,.0f}",
             f"{r['ppo_steps_per_s']:,.0f}",
+            f"{r['ppo_steps_per_s'] / PAPER_STEPS_PER_S:.2f}",
             "-" if r["gpu_memory_used_gb"] is None else f"{r['gpu_memory_used_gb']:.1f}",
         ]
         for r in data["rows"]
     ]
     head = ["task", "worlds", "collect s/it", "learn s/it", "collect steps/s", "PPO steps/s"]
-    return _table(head + ["GPU GiB"], rows)
+    return _table(head + ["x paper (114k)", "GPU GiB"], rows)
 
 
 def table_for(path: Path, stages: bool = False) -> str:

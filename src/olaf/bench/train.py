@@ -26,7 +26,6 @@ from olaf.bench.env import _sync, gpu_memory_used_gb
 
 CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
-PAPER_STEPS_PER_S = 8192 * 24 * 100_000 / (2 * 86400)  # ~114k: "about two days" for 100k its
 
 
 def bench_ppo(task: str, num_worlds: int, device: str, iterations: int, warmup: int) -> dict:
@@ -80,21 +79,10 @@ def bench_ppo(task: str, num_worlds: int, device: str, iterations: int, warmup: 
 
 
 def print_table(rows: list[dict], device: str) -> None:
-    print(f"\nOlaf PPO iteration on {device} (24 steps per world per iteration)")
-    head = (
-        f"{'task':>11} {'worlds':>7} {'collect s':>10} {'learn s':>9} {'collect st/s':>13} "
-        f"{'PPO steps/s':>12} {'vs paper':>9} {'GPU GiB':>8}"
-    )
-    print(head)
-    print("-" * len(head))
-    for r in rows:
-        mem = r["gpu_memory_used_gb"]
-        print(
-            f"{r['task']:>11} {r['num_worlds']:>7d} {r['collect_s_per_iteration']:>10.3f} "
-            f"{r['learn_s_per_iteration']:>9.3f} {r['collect_steps_per_s']:>13,.0f} "
-            f"{r['ppo_steps_per_s']:>12,.0f} {r['ppo_steps_per_s'] / PAPER_STEPS_PER_S:>8.2f}x "
-            f"{'-' if mem is None else format(mem, '.1f'):>8}"
-        )
+    from olaf.bench.report import PAPER_STEPS_PER_S, train_table
+
+    print(f"\nOlaf PPO iteration on {device} (24 steps per world per iteration)\n")
+    print(train_table({"rows": rows}))
     print(f"(paper: {PAPER_STEPS_PER_S:,.0f} env steps/s end to end on one RTX 4090)")
 
 

@@ -880,6 +880,20 @@ def bench_model(robot, gravity: bool = True) -> mujoco.MjModel:
     return spec.compile()
 
 
+def bench_controller(robot, costume: CostumeModel | None, feedforward=None):
+    """(bench model, its show controller): the servos with the fitted maps and the robot's
+    gains, the costume on the jaw, and the jaw feedforward if given."""
+    model = bench_model(robot)
+    ctrl = ShowController(
+        model,
+        fit_show_maps(region_from_robot(robot)),
+        ServoGains.from_robot(robot),
+        feedforward=feedforward,
+        costume=costume,
+    )
+    return model, ctrl
+
+
 def run_bench(
     controller: ShowController,
     data: mujoco.MjData,
@@ -914,13 +928,7 @@ def measure_jaw_holding_torque(
     with the costume on and no feedforward. The servo's target is walked (integral action, as an
     operator jogging the jaw) until the jaw sits at each sampled angle; returns the measured
     angles and the mean actuator torque over the last average_s."""
-    model = bench_model(robot)
-    ctrl = ShowController(
-        model,
-        fit_show_maps(region_from_robot(robot)),
-        ServoGains.from_robot(robot),
-        costume=costume,
-    )
+    model, ctrl = bench_controller(robot, costume)
     dt_policy = model.opt.timestep * ctrl.decimation
     steps, avg = int(round(hold_s / dt_policy)), int(round(average_s / dt_policy))
     q_out, tau_out = [], []
@@ -944,14 +952,7 @@ def track_jaw(
     robot, costume: CostumeModel, feedforward: JawFeedforward | None, targets: np.ndarray
 ):
     """Follow a jaw target sequence (T,) at 50 Hz on the bench; returns the measured angles (T,)."""
-    model = bench_model(robot)
-    ctrl = ShowController(
-        model,
-        fit_show_maps(region_from_robot(robot)),
-        ServoGains.from_robot(robot),
-        feedforward=feedforward,
-        costume=costume,
-    )
+    model, ctrl = bench_controller(robot, costume, feedforward)
     data = mujoco.MjData(model)
     f = np.zeros((len(targets), len(SHOW_JOINTS)))
     f[:, JAW] = targets

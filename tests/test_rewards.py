@@ -142,6 +142,7 @@ def _env_with(num=2, **state):
         ref=ref,
         state=SimpleNamespace(**s),
         actions=actions,
+        action_scale=torch.full((15,), 0.5),
         joint_limits=limits,
     )
 
@@ -174,15 +175,17 @@ def test_torso_position_kernel_matches_hand_computation():
     torch.testing.assert_close(R.torso_position_xy(env), expected)
 
 
-def test_action_rate_and_acceleration_use_the_last_three_actions():
+def test_action_rate_and_acceleration_use_the_last_three_position_targets():
+    # a_t in the paper are PD position targets: the unit actions times the scale (0.5 rad)
     env = _env_with(num=1)
     env.actions.current[0, 0] = 0.3  # a leg joint
     env.actions.previous[0, 0] = 0.1
     env.actions.before_previous[0, 0] = 0.05
     env.actions.current[0, 13] = 0.2  # neck yaw
-    assert R.leg_action_rate(env).item() == pytest.approx(-(0.2**2))
-    assert R.leg_action_acceleration(env).item() == pytest.approx(-((0.3 - 0.2 + 0.05) ** 2))
-    assert R.neck_action_rate(env).item() == pytest.approx(-(0.2**2))
+    assert R.leg_action_rate(env).item() == pytest.approx(-((0.5 * 0.2) ** 2))
+    expected = -((0.5 * (0.3 - 0.2 + 0.05)) ** 2)
+    assert R.leg_action_acceleration(env).item() == pytest.approx(expected)
+    assert R.neck_action_rate(env).item() == pytest.approx(-((0.5 * 0.2) ** 2))
 
 
 def test_contact_counts_feet_matching_the_reference():
@@ -202,6 +205,22 @@ def test_reward_manager_scales_by_dt_and_drops_zero_weights():
     r = m.compute()
     # survival 2.0 * 1 + contact 1.0 * 2 feet, times dt
     torch.testing.assert_close(r, torch.full((2,), (2.0 + 2.0) * 0.02))
+
+
+def test_only_positive_rewards_floor_a_step_at_zero_but_log_every_term():
+    """A world whose penalties outweigh survival earns 0, never less (so falling never pays);
+    the per-term episode sums still see the penalty."""
+    cfg = load_task("olaf_stand").rewards
+    assert load_task("olaf_stand").only_positive_rewards
+    only = {k: v for k, v in cfg.items() if k in ("survival", "leg_action_rate")}
+    env = _env_with()
+    env.actions.current[1, 0] = 10.0  # world 1: a 5 rad target jump on one leg joint
+    clipped = RewardManager(only, env, only_positive=True)
+    r = clipped.compute()
+    assert r[0].item() == pytest.approx(20.0 * 0.02) and r[1].item() == 0.0
+    rate = clipped.names.index("leg_action_rate")
+    assert clipped.episode_sums[1, rate].item() == pytest.approx(-2.0 * 25.0 * 0.02)
+    assert RewardManager(only, env, only_positive=False).compute()[1].item() < 0.0
 
 
 def test_unknown_reward_term_fails_with_the_known_ones():

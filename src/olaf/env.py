@@ -234,7 +234,7 @@ class OlafEnv:
 
         self.events = EventManager(cfg.events, self)
         self.terminations = TerminationManager(cfg.terminations, self)
-        self.rewards = RewardManager(cfg.rewards, self)
+        self.rewards = RewardManager(cfg.rewards, self, cfg.only_positive_rewards)
         self.episode_log = EpisodeLog(
             self.rewards.episode_log_keys + self.terminations.episode_log_keys,
             episode_log_size,

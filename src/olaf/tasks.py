@@ -138,6 +138,7 @@ class TaskCfg:
     thermal: ThermalCfg = field(default_factory=ThermalCfg)
     observations: dict[str, ObsGroupCfg] = field(default_factory=dict)
     rewards: dict[str, TermCfg] = field(default_factory=dict)
+    only_positive_rewards: bool = True  # r_t = max(r_t, 0) (envs/common.yaml says why)
     terminations: dict[str, TerminationTermCfg] = field(default_factory=dict)
     events: dict[str, EventTermCfg] = field(default_factory=dict)
 

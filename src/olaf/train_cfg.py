@@ -46,7 +46,9 @@ class ModelCfg:
     hidden_dims: tuple[int, ...] = (512, 512, 512)
     activation: str = "elu"
     obs_normalization: bool = True  # running mean/std, folded into the exported policy
-    init_std: float = 1.0  # actor only: initial action noise (learned, state independent)
+    # actor only: initial action noise in unit actions (learned, state independent); 0.3 is
+    # 0.15 rad on the position targets (docs/training.md, "Falling early")
+    init_std: float = 0.3
 
 
 @dataclass

@@ -16,8 +16,9 @@ from olaf.terms import rewards as reward_terms
 
 
 class RewardManager:
-    def __init__(self, cfg: dict, env):
+    def __init__(self, cfg: dict, env, only_positive: bool = False):
         self.env = env
+        self.only_positive = only_positive
         self.dt = env.dt
         self.names: list[str] = []
         self.weights: list[float] = []
@@ -46,7 +47,8 @@ class RewardManager:
             self.last_terms.copy_(torch.where(valid[:, None], self.last_terms, 0.0))
         weighted = self.last_terms * self._weights
         self.episode_sums += weighted
-        return weighted.sum(dim=1)
+        total = weighted.sum(dim=1)
+        return total.clamp(min=0.0) if self.only_positive else total
 
     def episode_returns(self, episode_length_s: float) -> torch.Tensor:
         """(num_envs, terms): each world's episode return so far per term, per second of the

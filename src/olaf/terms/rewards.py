@@ -135,14 +135,18 @@ def joint_acceleration(env) -> torch.Tensor:
     return -squared_norm(env.state.qdd)
 
 
+# The paper's a_t are PD position targets, so the action rate and acceleration are measured on
+# the targets in radians: the policy's unit action times the action scale. (On the raw unit
+# actions they would be 1/scale^2 = 4x larger, and under the initial exploration noise the
+# penalties alone would outweigh the survival reward, which teaches a policy to fall early.)
 def _action_rate(env, i) -> torch.Tensor:
-    a = env.actions
-    return -squared_norm(a.current[:, i] - a.previous[:, i])
+    a, s = env.actions, env.action_scale[i]
+    return -squared_norm(s * (a.current[:, i] - a.previous[:, i]))
 
 
 def _action_acceleration(env, i) -> torch.Tensor:
-    a = env.actions
-    return -squared_norm(a.current[:, i] - 2.0 * a.previous[:, i] + a.before_previous[:, i])
+    a, s = env.actions, env.action_scale[i]
+    return -squared_norm(s * (a.current[:, i] - 2.0 * a.previous[:, i] + a.before_previous[:, i]))
 
 
 def leg_action_rate(env) -> torch.Tensor:

@@ -144,3 +144,62 @@ def test_commands_stay_in_range_and_are_resampled_when_their_hold_runs_out():
     m.set(torch.arange(64), torch.zeros(64, m.dim))
     m.step(1e6)
     assert torch.all(m.command == 0)
+
+
+def test_inverse_weights_are_refreshed_every_inertia_constants_every_steps(env, monkeypatch):
+    """Resets in the step recompute subtree masses only; the inverse weights follow on a fixed
+    schedule (sim.inertia_constants_every) instead of at every reset."""
+    calls = []
+    real = env.sim.update_constants
+    monkeypatch.setattr(
+        env.sim, "update_constants", lambda *a, **k: calls.append(k.get("inertia")) or real(*a, **k)
+    )
+    every = env.cfg.sim.inertia_constants_every
+    assert every == 24
+    env._steps_since_inertia = 0
+    torch.manual_seed(0)
+    for _ in range(2 * every):
+        env.step(torch.randn(NUM, env.num_actions))  # unit noise: worlds fall and reset
+    assert calls.count(False) > 0  # resets happened, with subtree masses only
+    assert calls.count(None) == 2  # the scheduled full recomputations
+    env.reset_worlds(torch.arange(NUM))  # a reset from outside the step is exact
+    assert calls[-1] is True
+
+
+def test_stale_inverse_weights_barely_change_a_standing_trajectory(robot):
+    """Why the schedule is safe: with the largest mass, centre-of-mass and armature draws the
+    randomization makes, 0.5 s of standing under PD with the default model's inverse weights
+    (up to ~25% off) stays within 1 mm and 0.1 deg of the exact run (C MuJoCo)."""
+    import copy
+
+    import mujoco
+    import numpy as np
+
+    def stand(set_const: bool):
+        m = copy.copy(robot.model)
+        torso, head = robot.body_id("torso"), robot.body_id("head")
+        m.body_mass[torso] += 1.0
+        m.body_mass[head] *= 1.1
+        m.body_ipos[torso] += 0.02
+        m.dof_armature[:] *= 1.2
+        d = mujoco.MjData(m)
+        if set_const:
+            mujoco.mj_setConst(m, d)
+        mujoco.mj_resetDataKeyframe(m, d, m.key("stand").id)
+        p, q0 = robot.actuator_params("backbone"), robot.default_joint_pos("backbone")
+        qi, vi = robot.qpos_ids("backbone"), robot.dof_ids("backbone")
+        ai = robot.actuator_ids("backbone")
+        d.ctrl[robot.actuator_ids("show")] = robot.default_joint_pos("show")
+        out = []
+        for _ in range(int(0.5 / m.opt.timestep)):
+            tau = p["kp"] * (q0 - d.qpos[qi]) - p["kd"] * d.qvel[vi]
+            d.ctrl[ai] = np.clip(tau, -p["tau_max"], p["tau_max"])
+            mujoco.mj_step(m, d)
+            out.append(d.qpos.copy())
+        return np.array(out), m.body_invweight0.copy()
+
+    exact, w_exact = stand(True)
+    stale, w_stale = stand(False)
+    assert np.max(np.abs(w_exact - w_stale) / (np.abs(w_exact) + 1e-9)) > 0.1  # really stale
+    assert np.abs(exact[:, :3] - stale[:, :3]).max() < 1e-3
+    assert np.degrees(np.abs(exact[:, 7:] - stale[:, 7:]).max()) < 0.1

@@ -231,6 +231,7 @@ class OlafEnv:
         self.phase = torch.zeros(self.num_envs, device=dev)
         self.path_frame = torch.zeros(self.num_envs, 3, device=dev)
         self._qd_prev = torch.zeros(self.num_envs, self.num_actions, device=dev)
+        self._steps_since_inertia = 0  # policy steps since the inverse weights were recomputed
 
         self.events = EventManager(cfg.events, self)
         self.terminations = TerminationManager(cfg.terminations, self)
@@ -290,9 +291,18 @@ class OlafEnv:
             returns = self.rewards.episode_returns(self.cfg.episode_length_s)
             self.episode_log.add(done, torch.cat((returns, self.terminations.episode_flags()), 1))
             self.extras["log"].update(self.episode_log.means())
+            every = self.cfg.sim.inertia_constants_every
             if self.reset_by_mask or len(finished):
                 self.rewards.reset(finished)
-                self.reset_worlds(finished)
+                self.reset_worlds(finished, inertia=every == 0)
+            # At thousands of worlds some world resets on nearly every step, and recomputing the
+            # inverse weights costs about half the physics of a step (on the CPU). A world reset
+            # in between runs on stale weights for at most `every` steps (0.5 s); they only scale
+            # contact softness, and a test shows that this moves 0.5 s of standing by < 1 mm.
+            self._steps_since_inertia += 1
+            if every and self._steps_since_inertia >= every:
+                self.sim.update_constants()
+                self._steps_since_inertia = 0
         with timer("events"):
             self.events.step(self.dt)
         with timer("observations"):
@@ -384,7 +394,7 @@ class OlafEnv:
     # -----------------------------------------------------------------------------------------
     # Resets.
 
-    def reset_worlds(self, env_ids: torch.Tensor) -> None:
+    def reset_worlds(self, env_ids: torch.Tensor, inertia: bool = True) -> None:
         """Randomize, draw a command and a phase, and start the worlds on the reference.
 
         ``env_ids``: indices (scripts, evaluation, tests), or a bool mask over all worlds (the
@@ -396,9 +406,10 @@ class OlafEnv:
         n, dev = W.count(sel), self.device
         self.events.apply("reset", sel)
         # Once for all the inertial fields the events changed: mjw.set_const for all worlds, one
-        # replayed graph. With a mask this runs every step; at thousands of worlds some world
-        # resets on nearly every step anyway, so it did before too.
-        self.sim.update_constants()
+        # replayed graph. Subtree masses always; the inverse weights (a few hundred launches,
+        # about half the physics of a step) only if ``inertia``: the step passes False and
+        # refreshes them every sim.inertia_constants_every steps instead (see ``step``).
+        self.sim.update_constants(inertia=inertia)
         self.commands.sample(sel)
         W.assign(self.phase, sel, torch.rand(n, device=dev) if self.kind == "walk" else 0.0)
         yaw = (2 * torch.rand(n, device=dev) - 1) * torch.pi

@@ -112,6 +112,11 @@ class SimCfg:
     # reference, terminations, rewards) and the observations: a few fused kernels instead of
     # about a thousand small launches per step; costs a compile (tens of seconds) at start
     compile: bool = False
+    # Policy steps between recomputations of the inertia-derived constants (mjw.set_const's
+    # INERT0: the inverse weights that scale contact softness) after randomized masses, centres
+    # of mass and armatures; 0: at every reset (exact, and about half a policy step of work for
+    # all worlds each time). Subtree masses are recomputed at every reset either way.
+    inertia_constants_every: int = 24
 
 
 @dataclass

@@ -412,8 +412,15 @@ class Simulator:
         wp.launch(kernels.count_step, dim=1, inputs=[self._step_count])
 
     def capture(self) -> None:
-        """Record the policy step as a graph (again, e.g. after arrays had to be replaced)."""
+        """Record the policy step as a graph (again, e.g. after arrays had to be replaced), and
+        the constants updates a reset makes (with and without the inverse weights), so that no
+        capture (a host sync) happens later inside a step."""
         self.graph = self.capture_graph(self._launch_policy_step)
+        self._const_graphs = {}
+        for inertia in (True, False):
+            groups = self._const_groups(None, inertia)
+            if groups != mjw.SetConstGroup.NONE:
+                self._const_graphs[groups] = self.capture_graph(self._const_launches(groups))
 
     def capture_graph(self, launches) -> wp.Graph:
         """Record ``launches()`` (warp work on this simulator's arrays) as a replayable graph.
@@ -600,23 +607,17 @@ class Simulator:
     def reset_field_to_default(self, name: str, worlds=None, update_constants: bool = True) -> None:
         self.set_field(name, worlds, self._field_defaults[name], update_constants=update_constants)
 
-    def update_constants(self, fields=None) -> None:
+    def update_constants(self, fields=None, inertia: bool | None = None) -> None:
         """Recompute derived model constants after inertial fields changed (mjw.set_const).
 
         Subtree masses (FIXED group, one launch) always; the inverse weights at qpos0 that scale
-        constraint softness (INERT0, a few hundred launches for all worlds) only if the
-        simulator was built with ``inertia_constants=True``.
+        constraint softness (INERT0, a few hundred launches for all worlds) if ``inertia``
+        (None: the simulator's ``inertia_constants``).
         """
-        groups = set_const_groups(self.randomized_fields if fields is None else fields)
-        if not self.inertia_constants:
-            groups &= ~mjw.SetConstGroup.INERT0
+        groups = self._const_groups(fields, inertia)
         if groups == mjw.SetConstGroup.NONE:
             return
-
-        def launches():
-            mjw.set_const(self.model, self.data, groups=groups, restore=True)
-            self._refresh_kinematics()
-
+        launches = self._const_launches(groups)
         if self.graph is None:
             with self._scoped():
                 launches()
@@ -626,6 +627,19 @@ class Simulator:
         if groups not in self._const_graphs:
             self._const_graphs[groups] = self.capture_graph(launches)
         self.launch_graph(self._const_graphs[groups])
+
+    def _const_groups(self, fields, inertia: bool | None):
+        groups = set_const_groups(self.randomized_fields if fields is None else fields)
+        if not (self.inertia_constants if inertia is None else inertia):
+            groups &= ~mjw.SetConstGroup.INERT0
+        return groups
+
+    def _const_launches(self, groups):
+        def launches():
+            mjw.set_const(self.model, self.data, groups=groups, restore=True)
+            self._refresh_kinematics()
+
+        return launches
 
     # -----------------------------------------------------------------------------------------
     # Forces, parameters, health.

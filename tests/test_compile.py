@@ -43,3 +43,34 @@ def test_the_eager_step_times_each_manager_stage(robot):
     stages = set(env.timer.mean_ms())
     assert {"reference", "terminations_rewards", "physics"} <= stages
     assert "managers_compiled" not in stages
+
+
+def test_a_compiled_mask_reset_starts_the_worlds_where_the_eager_one_does(robot):
+    """sim.compile also compiles the reset's torch work before the simulator's reset
+    (randomization, command, phase, path frame, reference, start state) on the mask path: the
+    same start states with a fraction of the launches. Inductor's own random stream differs
+    from eager's, so the comparison draws both from eager's (fallback_random)."""
+    import torch._inductor.config as inductor_cfg
+
+    from olaf.profiling import launches_by_stage
+
+    saved = inductor_cfg.fallback_random
+    inductor_cfg.fallback_random = True
+    try:
+        starts, launches = {}, {}
+        for compiled in (False, True):
+            overrides = [f"sim.compile={str(compiled).lower()}", "sim.reset_by_mask=true"]
+            env = OlafEnv(load_task("olaf_walk", overrides), num_envs=4, device="cpu", robot=robot)
+            rows = []
+            for i in range(3):
+                sel = torch.zeros(4, dtype=torch.bool)
+                sel[i] = sel[3] = True
+                torch.manual_seed(10 + i)
+                env.reset_worlds(sel, inertia=False)
+                rows.append(torch.cat((env.sim.views.qpos, env.state.q, env.ref.joint_pos), 1))
+            starts[compiled] = torch.stack(rows)
+            launches[compiled] = launches_by_stage(env, 1)["resets"]
+    finally:
+        inductor_cfg.fallback_random = saved
+    torch.testing.assert_close(starts[True], starts[False], atol=1e-5, rtol=1e-5)
+    assert launches[True] < 0.6 * launches[False]

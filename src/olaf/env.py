@@ -246,6 +246,7 @@ class OlafEnv:
 
         all_ids = torch.arange(self.num_envs, device=dev)
         self.events.apply("startup", all_ids)
+        self._reset_start_compiled = None  # with sim.compile (below)
         self.reset_worlds(all_ids)
         self.observations = ObservationManager(cfg.observations, self)
         self._managers, self._observe = self.managers_step, self.observations.compute
@@ -258,6 +259,9 @@ class OlafEnv:
             dynamo_cfg.recompile_limit = max(dynamo_cfg.recompile_limit, 64)
             self._managers = torch.compile(self.managers_step, dynamic=False)
             self._observe = torch.compile(self.observations.compute, dynamic=False)
+            # (what follows the simulator's reset stays eager: compiled, its graph was handed
+            # tensors of the wrong rank after a compiled managers step, torch 2.13)
+            self._reset_start_compiled = torch.compile(self._reset_start, dynamic=False)
         self.obs = self.observations.compute()
 
     # -----------------------------------------------------------------------------------------
@@ -403,13 +407,23 @@ class OlafEnv:
         On a GPU this costs about the same for 8192 worlds as for a few (launch-bound).
         """
         sel = W.as_selection(env_ids, self.num_envs, self.device)
-        n, dev = W.count(sel), self.device
-        self.events.apply("reset", sel)
+        # sim.compile: by mask (fixed shapes) the torch work before the simulator's reset runs
+        # as one compiled graph; by index the count varies, so it stays eager
+        compiled = self._reset_start_compiled is not None and W.is_mask(sel)
+        start = self._reset_start_compiled if compiled else self._reset_start
+        qpos, qvel, temperature, ref = start(sel)
         # Once for all the inertial fields the events changed: mjw.set_const for all worlds, one
         # replayed graph. Subtree masses always; the inverse weights (a few hundred launches,
         # about half the physics of a step) only if ``inertia``: the step passes False and
         # refreshes them every sim.inertia_constants_every steps instead (see ``step``).
         self.sim.update_constants(inertia=inertia)
+        self.sim.reset(sel, qpos=qpos, qvel=qvel, temperature=temperature)
+        self._reset_finish(sel, qpos, qvel, ref)
+
+    def _reset_start(self, sel):
+        """Randomize, draw command, phase and path frame, and the start state on the reference."""
+        n, dev = W.count(sel), self.device
+        self.events.apply("reset", sel)
         self.commands.sample(sel)
         W.assign(self.phase, sel, torch.rand(n, device=dev) if self.kind == "walk" else 0.0)
         yaw = (2 * torch.rand(n, device=dev) - 1) * torch.pi
@@ -420,7 +434,10 @@ class OlafEnv:
         qpos, qvel = self._perturb_start(qpos, qvel)
         # the initial_temperatures event wrote the start temperatures
         temperature = W.take(self.sim.views.temperature, sel).clone()
-        self.sim.reset(sel, qpos=qpos, qvel=qvel, temperature=temperature)
+        return qpos, qvel, temperature, ref
+
+    def _reset_finish(self, sel, qpos, qvel, ref) -> None:
+        """After the simulator's reset: histories, clocks, and the state the policy sees."""
         # the actuators hold the start pose: that is the action history the policy sees
         held = (qpos[:, self.backbone_qpos] - self.q_default) / self.action_scale
         self.actions.reset(sel, held)

@@ -74,3 +74,34 @@ def test_a_compiled_mask_reset_starts_the_worlds_where_the_eager_one_does(robot)
         inductor_cfg.fallback_random = saved
     torch.testing.assert_close(starts[True], starts[False], atol=1e-5, rtol=1e-5)
     assert launches[True] < 0.6 * launches[False]
+
+
+def test_compiled_steps_with_falls_and_time_outs_match_the_eager_ones(robot):
+    """The whole mask-path step compiled (managers, observations, reset start) against eager,
+    through worlds that fall and time out: the same rewards, flags and observations."""
+    import torch._inductor.config as inductor_cfg
+
+    saved = inductor_cfg.fallback_random
+    inductor_cfg.fallback_random = True
+    try:
+        out = {}
+        for compiled in (False, True):
+            overrides = [
+                f"sim.compile={str(compiled).lower()}",
+                "sim.reset_by_mask=true",
+                "episode_length_s=0.3",
+            ]
+            env = OlafEnv(load_task("olaf_walk", overrides), num_envs=4, device="cpu", robot=robot)
+            torch.manual_seed(1)
+            actions = torch.randn(30, 4, env.num_actions)
+            rows, ended = [], 0
+            for a in actions:
+                obs, r, terminated, truncated, _ = env.step(a)
+                ended += int((terminated | truncated).sum())
+                flags = torch.stack((terminated, truncated), 1).float()
+                rows.append(torch.cat((obs["policy"], obs["critic"], r[:, None], flags), 1))
+            out[compiled] = torch.stack(rows), ended
+    finally:
+        inductor_cfg.fallback_random = saved
+    assert out[False][1] >= 8  # time-outs every 15 steps, and falls: resets really ran
+    torch.testing.assert_close(out[True][0], out[False][0], atol=1e-4, rtol=1e-4)

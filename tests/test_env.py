@@ -148,7 +148,8 @@ def test_commands_stay_in_range_and_are_resampled_when_their_hold_runs_out():
 
 def test_inverse_weights_are_refreshed_every_inertia_constants_every_steps(env, monkeypatch):
     """Resets in the step recompute subtree masses only; the inverse weights follow on a fixed
-    schedule (sim.inertia_constants_every) instead of at every reset."""
+    schedule (sim.inertia_constants_every) instead of at every reset, and an exact reset from
+    outside the step starts the schedule again."""
     calls = []
     real = env.sim.update_constants
     monkeypatch.setattr(
@@ -156,14 +157,14 @@ def test_inverse_weights_are_refreshed_every_inertia_constants_every_steps(env, 
     )
     every = env.cfg.sim.inertia_constants_every
     assert every == 24
-    env._steps_since_inertia = 0
+    env.reset_worlds(torch.arange(NUM))
+    assert calls == [None] and env._steps_since_inertia == 0  # None: full (the sim's setting)
     torch.manual_seed(0)
-    for _ in range(2 * every):
+    for _ in range(3 * every):
         env.step(torch.randn(NUM, env.num_actions))  # unit noise: worlds fall and reset
-    assert calls.count(False) > 0  # resets happened, with subtree masses only
-    assert calls.count(None) == 2  # the scheduled full recomputations
-    env.reset_worlds(torch.arange(NUM))  # a reset from outside the step is exact
-    assert calls[-1] is True
+    resets, scheduled = calls.count(False), calls.count(None) - 1
+    assert resets > 3  # resets happened, with subtree masses only
+    assert 1 <= scheduled <= 3 < resets + scheduled  # at most one full update per 24 steps
 
 
 def test_stale_inverse_weights_barely_change_a_standing_trajectory(robot):

@@ -167,6 +167,13 @@ class OlafEnv:
         reset_by_mask: bool | None = None,
     ):
         self.cfg = cfg
+        if cfg.sim.inertia_constants_every < 0:
+            from olaf.config import ConfigError
+
+            raise ConfigError(
+                f"sim.inertia_constants_every={cfg.sim.inertia_constants_every}: expected steps "
+                ">= 0 (0: at every reset)"
+            )
         self.terrain = Terrain(cfg.terrain)
         self.robot = self.terrain.apply(robot or load_robot())
         device = device or (default_device() if cfg.sim.device == "auto" else cfg.sim.device)
@@ -232,6 +239,7 @@ class OlafEnv:
         self.path_frame = torch.zeros(self.num_envs, 3, device=dev)
         self._qd_prev = torch.zeros(self.num_envs, self.num_actions, device=dev)
         self._steps_since_inertia = 0  # policy steps since the inverse weights were recomputed
+        self._inertia_stale = False  # a world reset since then (by index; by mask: unknown)
 
         self.events = EventManager(cfg.events, self)
         self.terminations = TerminationManager(cfg.terminations, self)
@@ -300,13 +308,14 @@ class OlafEnv:
                 self.rewards.reset(finished)
                 self.reset_worlds(finished, inertia=every == 0)
             # At thousands of worlds some world resets on nearly every step, and recomputing the
-            # inverse weights costs about half the physics of a step (on the CPU). A world reset
-            # in between runs on stale weights for at most `every` steps (0.5 s); they only scale
-            # contact softness, and a test shows that this moves 0.5 s of standing by < 1 mm.
+            # inverse weights costs about a third of the physics of a step (on the CPU). A world
+            # reset in between runs on stale weights for at most `every` steps (0.5 s); they only
+            # scale contact softness, and a test shows this moves 0.5 s of standing by < 1 mm.
             self._steps_since_inertia += 1
-            if every and self._steps_since_inertia >= every:
+            stale = self.reset_by_mask or self._inertia_stale
+            if every and self._steps_since_inertia >= every and stale:
                 self.sim.update_constants()
-                self._steps_since_inertia = 0
+                self._steps_since_inertia, self._inertia_stale = 0, False
         with timer("events"):
             self.events.step(self.dt)
         with timer("observations"):
@@ -407,16 +416,20 @@ class OlafEnv:
         On a GPU this costs about the same for 8192 worlds as for a few (launch-bound).
         """
         sel = W.as_selection(env_ids, self.num_envs, self.device)
-        # sim.compile: by mask (fixed shapes) the torch work before the simulator's reset runs
-        # as one compiled graph; by index the count varies, so it stays eager
+        # sim.compile: by mask (fixed shapes) the torch work before the simulator's reset is
+        # compiled; by index the count varies, so it stays eager
         compiled = self._reset_start_compiled is not None and W.is_mask(sel)
         start = self._reset_start_compiled if compiled else self._reset_start
         qpos, qvel, temperature, ref = start(sel)
         # Once for all the inertial fields the events changed: mjw.set_const for all worlds, one
         # replayed graph. Subtree masses always; the inverse weights (a few hundred launches,
-        # about half the physics of a step) only if ``inertia``: the step passes False and
+        # about a third of the physics of a step) only if ``inertia``: the step passes False and
         # refreshes them every sim.inertia_constants_every steps instead (see ``step``).
-        self.sim.update_constants(inertia=inertia)
+        self.sim.update_constants(inertia=None if inertia else False)  # None: the sim's own
+        if inertia:  # exact for every world: the schedule starts again from here
+            self._steps_since_inertia, self._inertia_stale = 0, False
+        else:
+            self._inertia_stale = True
         self.sim.reset(sel, qpos=qpos, qvel=qvel, temperature=temperature)
         self._reset_finish(sel, qpos, qvel, ref)
 

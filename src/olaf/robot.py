@@ -59,6 +59,7 @@ class Robot:
     xml_path: Path
     params_path: Path
     groups: dict[str, tuple[str, ...]] = field(default_factory=lambda: dict(GROUPS))
+    _body_ids: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -91,7 +92,10 @@ class Robot:
         return self.model.jnt_range[self.joint_ids(group)].copy()
 
     def body_id(self, name: str) -> int:
-        return self.model.body(name).id
+        # a plain dict after the first lookup: compiled code (sim.compile) traces it as a constant
+        if name not in self._body_ids:
+            self._body_ids[name] = self.model.body(name).id
+        return self._body_ids[name]
 
     def body_ids(self, names) -> np.ndarray:
         return np.array([self.body_id(n) for n in names], dtype=np.int64)

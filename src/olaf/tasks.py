@@ -143,7 +143,9 @@ class TaskCfg:
     thermal: ThermalCfg = field(default_factory=ThermalCfg)
     observations: dict[str, ObsGroupCfg] = field(default_factory=dict)
     rewards: dict[str, TermCfg] = field(default_factory=dict)
-    only_positive_rewards: bool = True  # r_t = max(r_t, 0) (envs/common.yaml says why)
+    # r_t = max(r_t, 0); envs/common.yaml turns it on and says why. Off here, so a run saved
+    # before the key existed resumes with the objective it was trained on.
+    only_positive_rewards: bool = False
     terminations: dict[str, TerminationTermCfg] = field(default_factory=dict)
     events: dict[str, EventTermCfg] = field(default_factory=dict)
 

@@ -218,6 +218,7 @@ class Simulator:
             self.model.opt.warn_overflow = _WARN_OVERFLOW
             if self.device.is_cuda:
                 self.model.opt.graph_conditional = wp.is_conditional_graph_supported()
+            self._model_views: dict[str, torch.Tensor] = {}  # per-world model fields
             self.data = mjw.put_data(
                 mjm, self._mjd0, nworld=self.num_worlds, nconmax=self.nconmax, njmax=self.njmax
             )
@@ -494,7 +495,10 @@ class Simulator:
         once and cached (a copy to the GPU inside the step would be a host sync)."""
         if isinstance(ids, torch.Tensor):
             return ids.to(self.torch_device).long().reshape(-1)
-        key = tuple(int(i) for i in np.asarray(ids).reshape(-1))
+        if isinstance(ids, (list, tuple)) and all(isinstance(i, int) for i in ids):
+            key = tuple(ids)  # plain ints: no numpy (compiled code traces this as a constant)
+        else:
+            key = tuple(int(i) for i in np.asarray(ids).reshape(-1))
         cached = self._ids_cache.get(key)
         if cached is None:
             cached = self._ids_cache[key] = torch.tensor(
@@ -574,7 +578,10 @@ class Simulator:
                 f"{name!r} is not a per-world field of this simulator; add it to randomized_fields "
                 f"(batched at construction). Per-world fields: {self.field_names}"
             )
-        return wp.to_torch(getattr(self.model, name))
+        view = self._model_views.get(name)
+        if view is None:  # one zero-copy view per field (the arrays are never replaced)
+            view = self._model_views[name] = wp.to_torch(getattr(self.model, name))
+        return view
 
     def get_field(self, name: str) -> torch.Tensor:
         """The per-world values (nworld, n, ...) of a field, as a view."""

@@ -67,6 +67,12 @@ def task_parser(doc: str, warmup: int):
     ap.add_argument("--worlds", type=int, nargs="+", default=None)
     ap.add_argument("--warmup", type=int, default=warmup)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="key=value",
+        help="task config overrides for every row (sim.reset_by_mask=true, ...)",
+    )
     return ap
 
 
@@ -76,6 +82,8 @@ def run_tasks(
     """measure(task, worlds[, variant]) over the tasks, world counts (and variants), then the
     table and the file."""
     meta = device_meta(device)
+    if args.overrides:
+        meta["overrides"] = list(args.overrides)
     cases = [(task, n) for task in args.tasks for n in worlds]
     if variants is not None:
         cases = [(*c, v) for c in cases for v in variants]

@@ -2,6 +2,7 @@
 
     python -m olaf.bench.env                                   # CPU: 1, 16, 64 worlds
     python -m olaf.bench.env --device cuda:0 --json runs/bench_env.json   # 1024, 4096, 8192
+    python -m olaf.bench.env --tasks olaf_walk --worlds 64 sim.inertia_constants_every=0
 
 For each task and world count: the bare captured ``mjw.step`` rate (12 substeps, as in
 ``olaf.bench.physics``), the simulator step with the actuator pipeline, and the full
@@ -100,6 +101,7 @@ def bench_env(
     warmup: int,
     sync_steps: int = 0,
     compiled: bool = False,
+    overrides=(),
 ) -> dict:
     from olaf.bench.physics import bench_worlds
     from olaf.env import make_env
@@ -107,7 +109,7 @@ def bench_env(
     if compiled:  # every env shares the compiled functions' cache: start each row afresh
         torch._dynamo.reset()
     # as training runs it: no overflow check inside the step; one at the end (below)
-    overrides = [f"sim.compile={str(compiled).lower()}"]
+    overrides = [*overrides, f"sim.compile={str(compiled).lower()}"]
     env = make_env(task, overrides, num_envs=num_worlds, device=device, health_check_every=0)
     dev = env.device
     physics = bench_worlds(
@@ -194,7 +196,7 @@ def main(argv=None) -> list[dict]:
     ]
 
     def measure(task, n, compiled):
-        return bench_env(task, n, device, steps, args.warmup, sync_steps, compiled)
+        return bench_env(task, n, device, steps, args.warmup, sync_steps, compiled, args.overrides)
 
     return run_tasks("bench.env", args, device, worlds, measure, print_table, variants)
 

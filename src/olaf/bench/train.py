@@ -28,7 +28,9 @@ CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
 
 
-def bench_ppo(task: str, num_worlds: int, device: str, iterations: int, warmup: int) -> dict:
+def bench_ppo(
+    task: str, num_worlds: int, device: str, iterations: int, warmup: int, overrides=()
+) -> dict:
     os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
     import dataclasses
 
@@ -39,7 +41,7 @@ def bench_ppo(task: str, num_worlds: int, device: str, iterations: int, warmup: 
     from olaf.tasks import load_task
     from olaf.train_cfg import TrainCfg
 
-    cfg = load_task(task, [f"sim.num_envs={num_worlds}", f"sim.device={device}"])
+    cfg = load_task(task, [*overrides, f"sim.num_envs={num_worlds}", f"sim.device={device}"])
     train = dataclasses.replace(TrainCfg(task=task), device=device)
     # as train.py builds it: the overflow check runs once per iteration, not inside the step
     env = OlafEnv(cfg, num_envs=num_worlds, device=device, health_check_every=0)
@@ -101,7 +103,7 @@ def main(argv=None) -> list[dict]:
     iterations = args.iterations or (10 if cuda else 2)
 
     def measure(task, n):
-        return bench_ppo(task, n, device, iterations, args.warmup)
+        return bench_ppo(task, n, device, iterations, args.warmup, args.overrides)
 
     return run_tasks("bench.train", args, device, worlds, measure, print_table)
 

@@ -3,6 +3,7 @@ the eager code does, with a small fraction of the launches."""
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from olaf.env import OlafEnv
@@ -45,63 +46,60 @@ def test_the_eager_step_times_each_manager_stage(robot):
     assert "managers_compiled" not in stages
 
 
-def test_a_compiled_mask_reset_starts_the_worlds_where_the_eager_one_does(robot):
+@pytest.fixture
+def eager_random_stream(monkeypatch):
+    """Compiled code draws from eager's random stream (inductor's own differs), so that
+    compiled and eager runs can be compared number for number."""
+    import torch._inductor.config as inductor_cfg
+
+    monkeypatch.setattr(inductor_cfg, "fallback_random", True)
+
+
+def test_a_compiled_mask_reset_starts_the_worlds_where_the_eager_one_does(
+    robot, eager_random_stream
+):
     """sim.compile also compiles the reset's torch work before the simulator's reset
     (randomization, command, phase, path frame, reference, start state) on the mask path: the
     same start states with a fraction of the launches. Inductor's own random stream differs
     from eager's, so the comparison draws both from eager's (fallback_random)."""
-    import torch._inductor.config as inductor_cfg
-
     from olaf.profiling import launches_by_stage
 
-    saved = inductor_cfg.fallback_random
-    inductor_cfg.fallback_random = True
-    try:
-        starts, launches = {}, {}
-        for compiled in (False, True):
-            overrides = [f"sim.compile={str(compiled).lower()}", "sim.reset_by_mask=true"]
-            env = OlafEnv(load_task("olaf_walk", overrides), num_envs=4, device="cpu", robot=robot)
-            rows = []
-            for i in range(3):
-                sel = torch.zeros(4, dtype=torch.bool)
-                sel[i] = sel[3] = True
-                torch.manual_seed(10 + i)
-                env.reset_worlds(sel, inertia=False)
-                rows.append(torch.cat((env.sim.views.qpos, env.state.q, env.ref.joint_pos), 1))
-            starts[compiled] = torch.stack(rows)
-            launches[compiled] = launches_by_stage(env, 1)["resets"]
-    finally:
-        inductor_cfg.fallback_random = saved
+    starts, launches = {}, {}
+    for compiled in (False, True):
+        overrides = [f"sim.compile={str(compiled).lower()}", "sim.reset_by_mask=true"]
+        env = OlafEnv(load_task("olaf_walk", overrides), num_envs=4, device="cpu", robot=robot)
+        rows = []
+        for i in range(3):
+            sel = torch.zeros(4, dtype=torch.bool)
+            sel[i] = sel[3] = True
+            torch.manual_seed(10 + i)
+            env.reset_worlds(sel, inertia=False)
+            rows.append(torch.cat((env.sim.views.qpos, env.state.q, env.ref.joint_pos), 1))
+        starts[compiled] = torch.stack(rows)
+        launches[compiled] = launches_by_stage(env, 1)["resets"]
     torch.testing.assert_close(starts[True], starts[False], atol=1e-5, rtol=1e-5)
     assert launches[True] < 0.6 * launches[False]
 
 
-def test_compiled_steps_with_falls_and_time_outs_match_the_eager_ones(robot):
+def test_compiled_steps_with_falls_and_time_outs_match_the_eager_ones(robot, eager_random_stream):
     """The whole mask-path step compiled (managers, observations, reset start) against eager,
     through worlds that fall and time out: the same rewards, flags and observations."""
-    import torch._inductor.config as inductor_cfg
-
-    saved = inductor_cfg.fallback_random
-    inductor_cfg.fallback_random = True
-    try:
-        out = {}
-        for compiled in (False, True):
-            overrides = [
-                f"sim.compile={str(compiled).lower()}",
-                "sim.reset_by_mask=true",
-                "episode_length_s=0.3",
-            ]
-            env = OlafEnv(load_task("olaf_walk", overrides), num_envs=4, device="cpu", robot=robot)
-            torch.manual_seed(1)
-            actions = torch.randn(30, 4, env.num_actions)
-            rows, ended = [], 0
-            for a in actions:
-                obs, r, terminated, truncated, _ = env.step(a)
-                ended += int((terminated | truncated).sum())
-                flags = torch.stack((terminated, truncated), 1).float()
-                rows.append(torch.cat((obs["policy"], obs["critic"], r[:, None], flags), 1))
-            out[compiled] = torch.stack(rows), ended
-    finally:
-        inductor_cfg.fallback_random = saved
+    out = {}
+    for compiled in (False, True):
+        overrides = [
+            f"sim.compile={str(compiled).lower()}",
+            "sim.reset_by_mask=true",
+            "episode_length_s=0.3",
+        ]
+        env = OlafEnv(load_task("olaf_walk", overrides), num_envs=4, device="cpu", robot=robot)
+        torch.manual_seed(1)
+        actions = torch.randn(30, 4, env.num_actions)
+        rows, ended = [], 0
+        for a in actions:
+            obs, r, terminated, truncated, _ = env.step(a)
+            ended += int((terminated | truncated).sum())
+            flags = torch.stack((terminated, truncated), 1).float()
+            rows.append(torch.cat((obs["policy"], obs["critic"], r[:, None], flags), 1))
+        out[compiled] = torch.stack(rows), ended
     assert out[False][1] >= 8  # time-outs every 15 steps, and falls: resets really ran
     torch.testing.assert_close(out[True][0], out[False][0], atol=1e-4, rtol=1e-4)

@@ -239,7 +239,7 @@ class OlafEnv:
         self.path_frame = torch.zeros(self.num_envs, 3, device=dev)
         self._qd_prev = torch.zeros(self.num_envs, self.num_actions, device=dev)
         self._steps_since_inertia = 0  # policy steps since the inverse weights were recomputed
-        self._inertia_stale = False  # a world reset since then (by index; by mask: unknown)
+        self._inertia_stale = False  # a reset since then skipped them (by mask: every step)
 
         self.events = EventManager(cfg.events, self)
         self.terminations = TerminationManager(cfg.terminations, self)
@@ -303,19 +303,10 @@ class OlafEnv:
             returns = self.rewards.episode_returns(self.cfg.episode_length_s)
             self.episode_log.add(done, torch.cat((returns, self.terminations.episode_flags()), 1))
             self.extras["log"].update(self.episode_log.means())
-            every = self.cfg.sim.inertia_constants_every
             if self.reset_by_mask or len(finished):
                 self.rewards.reset(finished)
-                self.reset_worlds(finished, inertia=every == 0)
-            # At thousands of worlds some world resets on nearly every step, and recomputing the
-            # inverse weights costs about a third of the physics of a step (on the CPU). A world
-            # reset in between runs on stale weights for at most `every` steps (0.5 s); they only
-            # scale contact softness, and a test shows this moves 0.5 s of standing by < 1 mm.
-            self._steps_since_inertia += 1
-            stale = self.reset_by_mask or self._inertia_stale
-            if every and self._steps_since_inertia >= every and stale:
-                self.sim.update_constants()
-                self._steps_since_inertia, self._inertia_stale = 0, False
+                self.reset_worlds(finished, inertia=self.cfg.sim.inertia_constants_every == 0)
+            self._refresh_inertia_on_schedule()
         with timer("events"):
             self.events.step(self.dt)
         with timer("observations"):
@@ -432,6 +423,18 @@ class OlafEnv:
             self._inertia_stale = True
         self.sim.reset(sel, qpos=qpos, qvel=qvel, temperature=temperature)
         self._reset_finish(sel, qpos, qvel, ref)
+
+    def _refresh_inertia_on_schedule(self) -> None:
+        """The inverse weights after resets that skipped them, every sim.inertia_constants_every
+        steps. At thousands of worlds some world resets on nearly every step, and recomputing
+        them costs about a third of the physics of a step (on the CPU). A world reset in between
+        runs on stale weights for at most that many steps (0.5 s); they only scale contact
+        softness, and a test shows this moves 0.5 s of standing by < 1 mm."""
+        every = self.cfg.sim.inertia_constants_every
+        self._steps_since_inertia += 1
+        if every and self._steps_since_inertia >= every and self._inertia_stale:
+            self.sim.update_constants()
+            self._steps_since_inertia, self._inertia_stale = 0, False
 
     def _reset_start(self, sel):
         """Randomize, draw command, phase and path frame, and the start state on the reference."""

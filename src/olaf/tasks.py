@@ -114,8 +114,8 @@ class SimCfg:
     compile: bool = False
     # Policy steps between recomputations of the inertia-derived constants (mjw.set_const's
     # INERT0: the inverse weights that scale contact softness) after randomized masses, centres
-    # of mass and armatures; 0: at every reset (exact, and about half a policy step of work for
-    # all worlds each time). Subtree masses are recomputed at every reset either way.
+    # of mass and armatures; 0: at every reset (exact, and about a third of a step's physics
+    # for all worlds each time, on the CPU). Subtree masses are recomputed at every reset.
     inertia_constants_every: int = 24
 
 

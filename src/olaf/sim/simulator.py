@@ -421,7 +421,7 @@ class Simulator:
         for inertia in (True, False):
             groups = self._const_groups(None, inertia)
             if groups != mjw.SetConstGroup.NONE:
-                self._const_graphs[groups] = self.capture_graph(self._const_launches(groups))
+                self._const_graph(groups)
 
     def capture_graph(self, launches) -> wp.Graph:
         """Record ``launches()`` (warp work on this simulator's arrays) as a replayable graph.
@@ -624,16 +624,18 @@ class Simulator:
         groups = self._const_groups(fields, inertia)
         if groups == mjw.SetConstGroup.NONE:
             return
-        launches = self._const_launches(groups)
         if self.graph is None:
             with self._scoped():
-                launches()
+                self._const_launches(groups)()
             return
-        # Graphs in use: record set_const once per group set and replay it (one launch instead
-        # of hundreds; it reads the model fields in place, so new values need no recapture).
+        self.launch_graph(self._const_graph(groups))
+
+    def _const_graph(self, groups) -> wp.Graph:
+        """set_const for these groups, recorded once and replayed (one launch instead of
+        hundreds; it reads the model fields in place, so new values need no recapture)."""
         if groups not in self._const_graphs:
-            self._const_graphs[groups] = self.capture_graph(launches)
-        self.launch_graph(self._const_graphs[groups])
+            self._const_graphs[groups] = self.capture_graph(self._const_launches(groups))
+        return self._const_graphs[groups]
 
     def _const_groups(self, fields, inertia: bool | None):
         groups = set_const_groups(self.randomized_fields if fields is None else fields)

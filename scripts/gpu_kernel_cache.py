@@ -53,7 +53,10 @@ def main() -> int:
         wp.compile_aot_module(module, arch=CUBIN_ARCH, use_ptx=False)
         wp.compile_aot_module(module, arch=ptx_arch, use_ptx=True)
         if i % 10 == 0 or i == len(modules):
-            print(f"[kernel cache] {i}/{len(modules)} modules compiled for sm_{CUBIN_ARCH}", flush=True)
+            print(
+                f"[kernel cache] {i}/{len(modules)} modules compiled for sm_{CUBIN_ARCH}",
+                flush=True,
+            )
 
     cache = tmp / wp.__version__
     manifest = {
@@ -66,14 +69,18 @@ def main() -> int:
     }
     (cache / "olaf_manifest.json").write_text(json.dumps(manifest, indent=2))
     OUT.parent.mkdir(exist_ok=True)
-    with tarfile.open(OUT, "w:xz") as tar:  # the CUDA files only: the CPU objects are not needed there
+    with tarfile.open(
+        OUT, "w:xz"
+    ) as tar:  # the CUDA files only: the CPU objects are not needed there
         for path in sorted(cache.rglob("*")):
             if path.is_file() and path.suffix not in (".cpp", ".o"):
                 tar.add(path, arcname=str(path.relative_to(tmp)))
     shutil.rmtree(tmp, ignore_errors=True)
     mb = OUT.stat().st_size / 2**20
-    print(f"[kernel cache] {OUT.relative_to(ROOT)}: {len(modules)} modules, {mb:.1f} MiB, "
-          f"{time.time() - t0:.0f} s; carry it with .whl2 (scripts/gpu_env.sh unpacks it)")
+    print(
+        f"[kernel cache] {OUT.relative_to(ROOT)}: {len(modules)} modules, {mb:.1f} MiB, "
+        f"{time.time() - t0:.0f} s; carry it with .whl2 (scripts/gpu_env.sh unpacks it)"
+    )
     return 0
 
 

@@ -192,6 +192,7 @@ class OlafEnv:
             check_every=health_check_every,
         )
         self.device = self.sim.torch_device
+        self.terrain.sample_offsets(self.device)  # made before the step: no host copy in it
         if reset_by_mask is None:
             reset_by_mask = cfg.sim.reset_by_mask
         self.reset_by_mask = self.device.type == "cuda" if reset_by_mask is None else reset_by_mask
@@ -529,7 +530,7 @@ class OlafEnv:
         pts = torch.cat(
             (self.state.torso_pos_w[:, None, :2], self.state.foot_pos_w[..., :2]), dim=1
         )
-        grid = self.terrain.sample_offsets.to(self.device)  # (k, 2)
+        grid = self.terrain.sample_offsets(self.device)  # (k, 2)
         xy = (pts[:, :, None, :] + grid[None, None]).reshape(self.num_envs, -1, 2)
         return self.terrain.height_at(xy) - self.state.torso_pos_w[:, 2:3]
 

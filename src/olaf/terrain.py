@@ -50,7 +50,7 @@ class Terrain:
                 c.size_m, c.resolution_m, c.roughness_m, c.bump_size_m, c.seed
             )
         self._torch_heights = {}
-        self.sample_offsets = _OFFSETS
+        self._torch_offsets = {}
 
     @property
     def is_flat(self) -> bool:
@@ -82,6 +82,15 @@ class Terrain:
 
     def _height_np(self, x: float, y: float) -> float:
         return float(self.height_at(torch.tensor([[x, y]], dtype=torch.float32))[0])
+
+    def sample_offsets(self, device) -> torch.Tensor:
+        """The (k, 2) grid of the height samples around each point, made once per device (a
+        copy from the host inside the step would be a sync on CUDA)."""
+        device = torch.device(device)
+        grid = self._torch_offsets.get(device)
+        if grid is None:
+            grid = self._torch_offsets[device] = _OFFSETS.to(device)
+        return grid
 
     def height_at(self, xy: torch.Tensor) -> torch.Tensor:
         """Ground height (...,) under points xy (..., 2), bilinear on the heightfield grid."""

@@ -29,6 +29,25 @@ import torch
 from olaf.bench.common import run_tasks, task_parser
 from olaf.profiling import launches_by_stage
 
+
+def _is_caller_code(filename: str) -> bool:
+    """Whether a traceback frame is this package's or its caller's code: not the sync guard, not
+    a library (site-packages, or wherever torch and Warp were imported from: on the GPU host a
+    --target directory that is not site-packages)."""
+    import sysconfig
+
+    import warp
+
+    path = Path(filename).resolve()
+    if path.is_relative_to(_PACKAGE):  # even when installed into site-packages
+        return path.name != "profiling.py"
+    libs = {Path(sysconfig.get_paths()[k]).resolve() for k in ("purelib", "platlib", "stdlib")}
+    libs |= {Path(m.__file__).resolve().parents[1] for m in (torch, warp)}
+    return not any(path.is_relative_to(d) for d in libs)
+
+
+_PACKAGE = Path(__file__).resolve().parents[1]  # src/olaf
+
 CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
 
@@ -78,11 +97,7 @@ def host_sync_check(env, steps: int) -> str:
     except (HostSyncError, RuntimeError) as e:
         # the innermost frame of the caller's code: not the guard, not a library
         frames = traceback.extract_tb(e.__traceback__)
-        ours = [
-            f
-            for f in frames
-            if "site-packages" not in f.filename and not f.filename.endswith("profiling.py")
-        ]
+        ours = [f for f in frames if _is_caller_code(f.filename)]
         where = (ours or frames)[-1]
         path = "/".join(Path(where.filename).parts[-2:])
         result = f"{str(e).splitlines()[0]} at {path}:{where.lineno} ({where.name})"

@@ -79,7 +79,12 @@ def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, u
     # The reference generator runs once per policy step beside the simulator step (issue: it must
     # cost well under it); timed here at the same world count and device.
     ref = bench_generator(num_worlds, "walk", device=sim.torch_device, repeats=max(steps, 5))
-    graph_report = check_graph(sim, steps=2) if use_graph else None
+    graph_report = None
+    if use_graph:
+        try:
+            graph_report = check_graph(sim, steps=2)
+        except AssertionError as e:  # a GPU's contact order may differ: record it, keep the row
+            graph_report = {"error": str(e)[:500]}
 
     physics_steps = num_worlds * steps * sim.decimation
     return {

@@ -345,6 +345,9 @@ class Simulator:
             temperature_rate=p.temperature_rate,
         )
         self._overflow = t(d.overflow)
+        # made once, as every view: on CUDA wp.to_torch is torch.as_tensor(device=), which the
+        # step's no-host-sync check (profiling.no_host_sync) cannot tell from a copy of host data
+        self._qacc_warmstart = t(d.qacc_warmstart)
 
     # -----------------------------------------------------------------------------------------
     # The policy step: what the graph records.
@@ -548,7 +551,7 @@ class Simulator:
                 v.xfrc_applied,
                 v.qfrc_applied,
                 v.time,
-                wp.to_torch(self.data.qacc_warmstart),
+                self._qacc_warmstart,
             ):
                 W.assign(x, sel, 0.0)
             self.pipeline.reset(sel, q_target, temperature)
@@ -702,10 +705,9 @@ class Simulator:
     def _state_views(self) -> list[torch.Tensor]:
         v, p, a = self.views, self.pipeline, self.accum
         t = wp.to_torch
-        d = self.data
         return [
             v.qpos, v.qvel, v.act, v.ctrl, v.time, v.xfrc_applied, v.qfrc_applied,
-            t(d.qacc_warmstart), self._overflow,
+            self._qacc_warmstart, self._overflow,
             p.target_prev, p.targets, p.filtered_target, p.temperature,
             t(p._temperature_start), p.torque, p.torque_sq_mean, p.temperature_rate,
             a.foot_dvz_sq, a.foot_dvz_sq_clipped, a.foot_vz, a.foot_contact, a.foot_foot_contact,

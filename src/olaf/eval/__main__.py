@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
         mod.add_arguments(sp)
-        sp.add_argument("--json", help="result file (default runs/eval/<experiment>.json)")
+        sp.add_argument("--json", help="result file (default runs/eval/<experiment, - as _>.json)")
         sp.add_argument("--figure", help="figure file (default docs/figures/eval_<name>.png)")
         sp.add_argument("--no-figure", action="store_true")
         if name != "thermal-fit":

@@ -81,6 +81,19 @@ def test_two_iterations_make_a_complete_run_directory(tmp_path_factory, task):
     assert any(t.startswith("Episode_Termination/") for t in tags), sorted(tags)
 
 
+def test_a_checkpoint_after_every_save_interval_iterations_and_at_the_end(tmp_path):
+    # rsl-rl asks to save after 0-based iterations 0, 2, ... (1, 3, ... done); the files are
+    # named by iterations done, so the periodic ones must come from our own schedule.
+    out = run(
+        "train.py", "task=olaf_stand", "runner.max_iterations=3", "runner.save_interval=2",
+        "runner.num_steps_per_env=4", f"log_root={tmp_path}", *SMALL,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-3000:]
+    (run_dir,) = (tmp_path / "olaf_stand").iterdir()
+    assert sorted(p.name for p in run_dir.glob("model_*")) == ["model_2.pt", "model_3.pt"]
+    assert (load(run_dir / "model_2.pt")["iter"], load(run_dir / "model_3.pt")["iter"]) == (1, 2)
+
+
 def test_ctrl_c_saves_and_resume_continues_iteration_optimizer_normalizer(tmp_path):
     # Ctrl-C after the first iteration: the running one finishes, is saved, exit status 0.
     cmd = [sys.executable, str(REPO / "train.py"), "task=olaf_walk", f"log_root={tmp_path}", *SMALL]

@@ -162,6 +162,14 @@ def check_simulator_health(runner, it: int, loss_dict: dict, stats_dict: dict) -
         check()
 
 
+def save_on_schedule(runner, it: int, loss_dict: dict, stats_dict: dict) -> None:
+    """rsl-rl iteration callback: the checkpoint after every ``save_interval`` iterations done.
+    rsl-rl's own call comes after 0-based iterations 0, 500, ... (1, 501, ... done), which
+    ``OlafRunner.save`` turns down so that the files are model_500, model_1000, ...; this is
+    the call that writes them (a run that dies keeps the last one)."""
+    runner.save()
+
+
 def _mean_of(extras: list[dict], key: str) -> float:
     vals = [float(e[key]) for e in extras if key in e]
     return sum(vals) / len(vals) if vals else math.nan
@@ -206,7 +214,7 @@ class OlafRunner(OnPolicyRunner):
             task=infos.get("task", ""),
         )
         self.logger._to_file(buf.getvalue())
-        self.iteration_callbacks.append(check_simulator_health)
+        self.iteration_callbacks += [check_simulator_health, save_on_schedule]
         from olaf.paths import REPO_ROOT
 
         # The run keeps the diff of the code it ran (rsl-rl's own install is no repository of ours).
@@ -242,14 +250,18 @@ class OlafRunner(OnPolicyRunner):
         if self.log_path is None or self.current_learning_iteration is None:
             return None
         done = self.current_learning_iteration + 1
+        out = self.log_path / f"model_{done}.pt"
+        if done == getattr(self, "_saved_done", None):  # written after this iteration already
+            return out
         due = done % self.cfg["save_interval"] == 0 or done == getattr(self, "_last_done", None)
         if not (due or force):
             return None
         data = self.alg.save()
         data["iter"] = self.current_learning_iteration  # rsl-rl's 0-based index of the last one
         data["infos"] = {**self.infos, **self.run_record(), **(infos or {})}
-        out = self.log_path / f"model_{self.current_learning_iteration + 1}.pt"
-        return save_atomic(data, out)
+        path = save_atomic(data, out)
+        self._saved_done = done
+        return path
 
     def load_state(self, data: dict) -> None:
         """Resume from a loaded checkpoint dict: weights, normalizers, optimizer, iteration."""

@@ -9,7 +9,7 @@ src=${1:?usage: $0 FILES_AT}
 for tgz in "$src"/run_*.tgz; do
   [ -e "$tgz" ] || { echo "no run_*.tgz in $src" >&2; exit 2; }
   task=$(basename "$tgz" .tgz); task=${task#run_}
-  run=$(tar tzf "$tgz" | head -1)      # runs/<task>/<stamp>/
+  run=$(tar tzf "$tgz" | awk 'NR == 1')  # runs/<task>/<stamp>/ (awk reads it all: head would end tar with SIGPIPE, and pipefail this script)
   tar xzf "$tgz"
   for ckpt in "$src/${task}"_model_*.pt; do
     [ -e "$ckpt" ] && cp "$ckpt" "$run$(basename "$ckpt" | sed "s/^${task}_//")"

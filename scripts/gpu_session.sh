@@ -30,8 +30,11 @@ case "${1:-}" in
     # the issue floors only, when device time is short: physics at every size, env at 8192
     timeout 150 python3 -m olaf.bench.physics --device cuda:0 --steps 200 \
       --json "$OUT/physics_cuda.json" 2>&1 | tail -8
-    timeout 330 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
+    timeout 200 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
       --json "$OUT/env_cuda.json" 2>&1 | grep -v "^\[bench" | tail -60
+    # the same with zero actions: the PD holds the robots up, as a policy that has learned to
+    timeout 200 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
+      --actions zero --json "$OUT/env_cuda_zero.json" 2>&1 | grep -v "^\[bench" | tail -12
     ;;
   physics)
     # the least a short device call can bring back: the physics table at 1024, 4096, 8192

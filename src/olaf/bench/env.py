@@ -117,6 +117,7 @@ def bench_env(
     sync_steps: int = 0,
     compiled: bool = False,
     overrides=(),
+    actions: str = "random",
 ) -> dict:
     from olaf.bench.physics import bench_worlds
     from olaf.env import make_env
@@ -131,9 +132,16 @@ def bench_env(
         env.robot, num_worlds, device, steps=steps, warmup=warmup, use_graph=True
     )
 
+    def action():
+        # random: worlds topple and reset (the most reset work); zero: the PD holds the default
+        # pose, most worlds stand, as with a policy that has learned to
+        if actions == "zero":
+            return torch.zeros(num_worlds, env.num_actions, device=dev)
+        return 0.3 * torch.randn(num_worlds, env.num_actions, device=dev)
+
     def run(n):
         for _ in range(n):
-            env.step(0.3 * torch.randn(num_worlds, env.num_actions, device=dev))
+            env.step(action())
 
     run(warmup)
     _sync(dev)
@@ -141,6 +149,17 @@ def bench_env(
     run(steps)
     _sync(dev)
     env_s = time.perf_counter() - t0
+    # The simulator step alone on the states this env reached (fallen robots cost the solver
+    # more than the standing ones of the physics benchmark): what the managers and resets add
+    # on top of their own physics.
+    snapshot = env.sim.save_state()
+    _sync(dev)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        env.sim.step()
+    _sync(dev)
+    own_physics_s = time.perf_counter() - t0
+    env.sim.load_state(snapshot)
 
     env.timer.enabled = True
     run(1)  # a compiled step recompiles for the timer's syncs: not inside the timed pass
@@ -164,6 +183,9 @@ def bench_env(
         "env_steps_per_s": env_rate,
         "env_ms_per_step": 1e3 * env_s / steps,
         "env_over_physics_limit": env_rate / limit,
+        "actions": actions,
+        "sim_ms_on_env_states": 1e3 * own_physics_s / steps,
+        "env_over_own_physics": own_physics_s / env_s,
         "stages_ms": stages,
         # torch launches per step by stage (CPU: computing ATen ops); physics is one Warp graph
         "launches_per_step": launches,
@@ -193,6 +215,12 @@ def main(argv=None) -> list[dict]:
     )
     ap.add_argument("--sync-steps", type=int, default=20, help="steps of the sync check")
     ap.add_argument(
+        "--actions",
+        choices=("random", "zero"),
+        default="random",
+        help="random (worlds topple and reset) or zero (the PD holds the default pose)",
+    )
+    ap.add_argument(
         "--compile",
         choices=("off", "on", "both"),
         default=None,
@@ -211,7 +239,9 @@ def main(argv=None) -> list[dict]:
     ]
 
     def measure(task, n, compiled):
-        return bench_env(task, n, device, steps, args.warmup, sync_steps, compiled, args.overrides)
+        return bench_env(
+            task, n, device, steps, args.warmup, sync_steps, compiled, args.overrides, args.actions
+        )
 
     return run_tasks("bench.env", args, device, worlds, measure, print_table, variants)
 

@@ -63,12 +63,15 @@ def env_table(data: dict) -> str:
             f"{r['env_steps_per_s']:,.0f}",
             f"{r['env_ms_per_step']:.2f}",
             _pct(r["env_over_physics_limit"]),
+            f"{r['sim_ms_on_env_states']:.2f}" if "sim_ms_on_env_states" in r else "-",
+            _pct(r["env_over_own_physics"]) if "env_over_own_physics" in r else "-",
             r.get("host_syncs_in_env_step") or "not checked",
         ]
         for r in data["rows"]
     ]
     head = ["task", "worlds", "compiled", "physics limit (bare / 12)", "sim steps/s", "env steps/s"]
-    return _table(head + ["ms per step", "env / limit", "host syncs in env.step"], rows)
+    head += ["ms per step", "env / limit", "sim ms on its states", "env / own physics"]
+    return _table(head + ["host syncs in env.step"], rows)
 
 
 def stages_table(data: dict, every_row: bool = False) -> str:

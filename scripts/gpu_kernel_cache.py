@@ -5,10 +5,12 @@ does not spend its first minute (of a 30-minute budget) compiling them.
 
 It builds both tasks on Warp's CPU device, steps them through the by-mask reset path (what CUDA
 runs), and compiles every module that ran for sm_90 (H100 and H200) in both output formats Warp
-may pick there: CUBIN (driver older than Warp's NVRTC) and PTX at Warp's default PTX arch (newer
-driver). ``scripts/gpu_env.sh`` unpacks it into the host's kernel cache. A module whose hash
-differs there (other Warp or MuJoCo-Warp version, a kernel only CUDA builds) is simply compiled as
-usual, so a stale cache costs nothing but the transfer.
+may pick there: CUBIN (driver older than Warp's NVRTC, as on the H100 host of 2026-12-15) and PTX
+(newer driver; Warp then compiles PTX for the lowest arch among the host's GPUs, sm_90 there).
+``scripts/gpu_env.sh`` unpacks it into the host's kernel cache. A module whose hash differs there
+(other Warp or MuJoCo-Warp version, a kernel only CUDA builds) is simply compiled as usual, so a
+stale cache costs nothing but the transfer. Whether the hashes made here match the host's is not
+verified yet (the first GPU run did not log its module loads).
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ def main() -> int:
             env.step(torch.zeros(env.num_envs, env.num_actions))
         print(f"[kernel cache] {task}: kernels loaded on the CPU", flush=True)
     modules = [m for m in wp_context.user_modules.values() if m.execs]
-    ptx_arch = wp_context.runtime.default_ptx_arch
+    ptx_arch = CUBIN_ARCH  # not this machine's default_ptx_arch: the host's GPUs decide it there
     for i, module in enumerate(modules, 1):
         wp.compile_aot_module(module, arch=CUBIN_ARCH, use_ptx=False)
         wp.compile_aot_module(module, arch=ptx_arch, use_ptx=True)

@@ -38,6 +38,8 @@ def _is_caller_code(filename: str) -> bool:
 
     import warp
 
+    if filename.startswith("<"):  # generated code (torch.fx, exec): not where to look
+        return False
     path = Path(filename).resolve()
     if path.is_relative_to(_PACKAGE):  # even when installed into site-packages
         return path.name != "profiling.py"
@@ -159,6 +161,7 @@ def bench_env(
         env.sim.step()
     _sync(dev)
     own_physics_s = time.perf_counter() - t0
+    env.sim.check()  # an overflow here would be undone by load_state, and the time meaningless
     env.sim.load_state(snapshot)
 
     env.timer.enabled = True

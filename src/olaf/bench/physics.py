@@ -16,6 +16,7 @@ physics steps/s counts substeps (600 Hz), policy steps/s ``Simulator.step`` call
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -80,11 +81,14 @@ def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, u
     # cost well under it); timed here at the same world count and device.
     ref = bench_generator(num_worlds, "walk", device=sim.torch_device, repeats=max(steps, 5))
     graph_report = None
-    if use_graph:
-        try:
-            graph_report = check_graph(sim, steps=2)
-        except AssertionError as e:  # a GPU's contact order may differ: record it, keep the row
-            graph_report = {"error": str(e)[:500]}
+    if use_graph:  # a GPU's contact order may differ beyond atol: recorded, the row kept
+        graph_report = check_graph(sim, steps=2, raise_on_difference=False)
+        if not graph_report["agrees"]:
+            print(
+                f"warning: {num_worlds} worlds: the captured step differs from plain launches "
+                f"beyond 1e-4: {graph_report['max_abs_diff']}",
+                file=sys.stderr,
+            )
 
     physics_steps = num_worlds * steps * sim.decimation
     return {

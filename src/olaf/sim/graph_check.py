@@ -10,7 +10,11 @@ from olaf.sim.simulator import Simulator
 
 
 def check_graph(
-    sim: Simulator, steps: int = 3, atol: float = 1e-4, q_target: torch.Tensor | None = None
+    sim: Simulator,
+    steps: int = 3,
+    atol: float = 1e-4,
+    q_target: torch.Tensor | None = None,
+    raise_on_difference: bool = True,
 ) -> dict:
     """Run ``steps`` policy steps with plain launches and, from the same state, with the graph.
 
@@ -19,6 +23,8 @@ def check_graph(
     graph is missing or the paths disagree by more than ``atol``. On GPUs contact order is not
     deterministic (atomics), so the two paths may differ at float32 round-off that the solver
     amplifies slightly; ``atol`` allows for it. On the CPU device they agree bitwise.
+    ``raise_on_difference=False`` (benchmarks) records a difference beyond ``atol`` in the report
+    (``agrees``) instead; a missing graph or a non-finite state always raises.
     """
     if sim.graph is None:
         raise AssertionError(
@@ -64,6 +70,7 @@ def check_graph(
         "finite": bool(torch.isfinite(graph["qpos"]).all()),
     }
     bad = {k: d for k, d in diffs.items() if not d <= atol}
-    if bad or not report["finite"]:
+    report["agrees"] = not bad
+    if not report["finite"] or (bad and raise_on_difference):
         raise AssertionError(f"captured step differs from plain launches: {bad} (report {report})")
     return report

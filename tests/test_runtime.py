@@ -530,3 +530,28 @@ def test_unknown_clip_in_a_show_is_an_error(robot, library):
     with pytest.raises(an.AnimationError, match="unknown clip 'moonwalk'"):
         eng.trigger("moonwalk", 0.0)
     assert math.isfinite(an.Clip.load(an.ANIMATIONS_DIR / "wave.yaml").duration)
+
+
+def test_walked_distance_compares_the_commanded_path_with_the_torso_travel():
+    """The show check: 4 s at a commanded 0.3 m/s is 1.2 m of path; a torso that waddles
+    (+-2.5 cm sideways at 1.4 Hz) along it travels 1.2 m, one that steps in place almost none."""
+    from olaf.runtime.loop import TickLog, walked_distance
+
+    def log(speed_of_torso):
+        L = TickLog()
+        for i in range(300):  # 6 s at 50 Hz: 1 s standing, 4 s walking, 1 s standing
+            t = i * 0.02
+            walking = 1.0 <= t < 5.0
+            L.time.append(t)
+            L.mode.append("walk" if walking else "stand")
+            L.command.append(np.array([0, 0, 0, 0.3 if walking else 0.0, 0, 0, np.nan]))
+            x = speed_of_torso * min(max(t - 1.0, 0.0), 4.0)
+            L.torso_pos.append(np.array([x, 0.025 * np.sin(2 * np.pi * 1.4 * t), 0.4]))
+        return L
+
+    commanded, travelled = walked_distance(log(0.3))
+    assert commanded == pytest.approx(1.2, abs=0.01)
+    assert travelled == pytest.approx(1.2, abs=0.05)
+    commanded, travelled = walked_distance(log(0.0))
+    assert commanded == pytest.approx(1.2, abs=0.01) and travelled < 0.15
+

@@ -57,7 +57,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-feedforward", action="store_true", help="jaw PD without tau_ff")
     args = ap.parse_args(argv)
 
-    from olaf.runtime.loop import Runtime, RuntimeOptions
+    from olaf.runtime.loop import Runtime, RuntimeOptions, walked_distance
 
     try:
         policies = {}
@@ -100,6 +100,12 @@ def main(argv=None) -> int:
     s = rt.run(args.duration)
     for e in s.events:
         print(f"  {e.time:7.2f} s  {e.type:16s} {e.name} {e.detail}".rstrip())
+    commanded, travelled = walked_distance(rt.log)
+    if commanded > 0:
+        print(
+            f"walking: {commanded:.2f} m of path commanded, the torso travelled {travelled:.2f} m",
+            flush=True,
+        )
     print(
         f"ran {s.sim_seconds:.2f} s of show in {s.wall_seconds:.2f} s wall: real-time factor "
         f"{s.real_time_factor:.2f}; switches {len(s.switches)}; "

@@ -141,6 +141,27 @@ class RunSummary:
         return self.sim_seconds / max(self.wall_seconds, 1e-9)
 
 
+def walked_distance(log: TickLog, window_s: float = 1.0) -> tuple[float, float]:
+    """(commanded, travelled) path length in metres while walking: the commanded path speed
+    |(vx, vy)| integrated over the walking ticks, and the torso's travel summed over windows of
+    ``window_s`` (long enough that the waddle's sideways sway, a few centimetres, averages out).
+    A show's walk follows its path when the two agree."""
+    A = log.arrays()
+    if not len(A.get("time", [])):
+        return 0.0, 0.0
+    t, walking = A["time"], A["mode"] == "walk"
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    names = COMMAND_NAMES["walk"]
+    vx, vy = (A["command"][:, names.index(k)] for k in ("vx", "vy"))
+    commanded = float(np.sum(np.hypot(vx, vy)[walking]) * dt)
+    travelled, step = 0.0, max(1, int(round(window_s / dt))) if dt > 0 else 1
+    xy = A["torso_pos"][:, :2]
+    for i in range(0, len(t) - step, step):
+        if walking[i : i + step].all():
+            travelled += float(np.linalg.norm(xy[i + step] - xy[i]))
+    return commanded, travelled
+
+
 def _torso_up(data: mujoco.MjData, torso: int) -> float:
     return float(data.xmat[torso][8])
 

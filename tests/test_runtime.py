@@ -554,4 +554,3 @@ def test_walked_distance_compares_the_commanded_path_with_the_torso_travel():
     assert travelled == pytest.approx(1.2, abs=0.05)
     commanded, travelled = walked_distance(log(0.0))
     assert commanded == pytest.approx(1.2, abs=0.01) and travelled < 0.15
-

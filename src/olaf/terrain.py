@@ -49,8 +49,7 @@ class Terrain:
             self.heights = rough_heights(
                 c.size_m, c.resolution_m, c.roughness_m, c.bump_size_m, c.seed
             )
-        self._torch_heights = {}
-        self._torch_offsets = {}
+        self._on_device: dict[tuple[str, torch.device], torch.Tensor] = {}
 
     @property
     def is_flat(self) -> bool:
@@ -83,24 +82,24 @@ class Terrain:
     def _height_np(self, x: float, y: float) -> float:
         return float(self.height_at(torch.tensor([[x, y]], dtype=torch.float32))[0])
 
+    def _cached_on(self, name: str, host, device) -> torch.Tensor:
+        """``host`` (array or tensor) as float32 on ``device``, copied once per device (a copy
+        from the host inside the step would be a sync on CUDA)."""
+        key = name, torch.device(device)
+        t = self._on_device.get(key)
+        if t is None:
+            t = self._on_device[key] = torch.as_tensor(host, dtype=torch.float32).to(key[1])
+        return t
+
     def sample_offsets(self, device) -> torch.Tensor:
-        """The (k, 2) grid of the height samples around each point, made once per device (a
-        copy from the host inside the step would be a sync on CUDA)."""
-        device = torch.device(device)
-        grid = self._torch_offsets.get(device)
-        if grid is None:
-            grid = self._torch_offsets[device] = _OFFSETS.to(device)
-        return grid
+        """The (k, 2) grid of the height samples around each point."""
+        return self._cached_on("sample_offsets", _OFFSETS, device)
 
     def height_at(self, xy: torch.Tensor) -> torch.Tensor:
         """Ground height (...,) under points xy (..., 2), bilinear on the heightfield grid."""
         if self.is_flat:
             return torch.zeros(xy.shape[:-1], dtype=xy.dtype, device=xy.device)
-        h = self._torch_heights.get(xy.device)
-        if h is None:
-            h = self._torch_heights[xy.device] = torch.tensor(
-                self.heights, dtype=torch.float32, device=xy.device
-            )
+        h = self._cached_on("heights", self.heights, xy.device)
         n = h.shape[0]
         half = 0.5 * self.cfg.size_m
         # MuJoCo's hfield: row index along y, column along x, from -half to +half.

@@ -154,8 +154,8 @@ def walked_distance(log: TickLog, window_s: float = 1.0) -> tuple[float, float]:
     names = COMMAND_NAMES["walk"]
     vx, vy = (A["command"][:, names.index(k)] for k in ("vx", "vy"))
     commanded = float(np.sum(np.hypot(vx, vy)[walking]) * dt)
-    travelled, step = 0.0, max(1, int(round(window_s / dt))) if dt > 0 else 1
-    xy = A["torso_pos"][:, :2]
+    step = max(1, int(round(window_s / dt))) if dt > 0 else 1
+    travelled, xy = 0.0, A["torso_pos"][:, :2]
     for i in range(0, len(t) - step, step):
         if walking[i : i + step].all():
             travelled += float(np.linalg.norm(xy[i + step] - xy[i]))

@@ -3,8 +3,9 @@
     python scripts/pd_stand_check.py [--seconds 10] [--worlds 4]
 
 Steps the olaf_stand task with the action that makes the PD targets the reference joints
-(a = (q_hat - q_default) / scale: no feedback beyond the PD), with randomization, pushes,
-disturbance forces and start noise off, for g_t at its nominal value and at each end of each
+(a = (q_hat - q_default) / scale: no feedback beyond the PD), in the evaluation setting
+(``olaf.eval.common.eval_task``: randomization, pushes and disturbance forces off) and with no
+start noise, for g_t at its nominal value and at each end of each
 dimension's range, and prints when each case first falls (prints a table; ~1 min on 2 cores).
 """
 
@@ -14,12 +15,7 @@ import argparse
 
 import torch
 
-QUIET = [
-    "events.push_torso.enabled=false",
-    "events.disturbance_forces.enabled=false",
-    "events.randomize_actuators.enabled=false",
-    "events.randomize_friction.enabled=false",
-    "events.randomize_masses.enabled=false",
+NO_START_NOISE = [
     "reset.joint_pos_noise=0",
     "reset.joint_vel_noise=0",
     "reset.root_vel_noise=0",
@@ -35,7 +31,8 @@ def cases(ranges: dict[str, list[float]]) -> list[tuple[str, dict[str, float]]]:
 
 
 def first_fall_s(g: dict[str, float], seconds: float, worlds: int) -> float | None:
-    from olaf.env import make_env
+    from olaf.env import OlafEnv
+    from olaf.eval.common import eval_task
     from olaf.tasks import load_task
 
     names = list(load_task("olaf_stand").commands.ranges)
@@ -43,7 +40,8 @@ def first_fall_s(g: dict[str, float], seconds: float, worlds: int) -> float | No
     for name in names:
         v = g.get(name, NOMINAL_HEIGHT if name == "torso_height" else 0.0)
         fixed.append(f"commands.ranges.{name}=[{v},{v}]")
-    env = make_env("olaf_stand", QUIET + fixed, num_envs=worlds, device="cpu")
+    cfg = eval_task(load_task("olaf_stand", NO_START_NOISE + fixed), seconds)
+    env = OlafEnv(cfg, num_envs=worlds, device="cpu")
     for i in range(int(seconds / env.dt)):
         action = (env.ref.joint_pos - env.q_default) / env.action_scale
         _, _, terminated, _, _ = env.step(action)

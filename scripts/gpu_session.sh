@@ -5,6 +5,7 @@
 #   bash scripts/gpu_session.sh bench-floors               # physics, env at 8192 only (short)
 #   bash scripts/gpu_session.sh physics                    # physics table only (issue 3's floor)
 #   bash scripts/gpu_session.sh graph                      # the recorded step: check, env at 8192
+#   bash scripts/gpu_session.sh sizes                      # env and PPO at 1024, 4096 (, 8192)
 #   bash scripts/gpu_session.sh bench-train [args ...]     # PPO iterations, reference generator
 #   bash scripts/gpu_session.sh train "TASK [TASK]" SECONDS [key=value ...]  # train, stop at SECONDS
 #   RESUME=1 bash scripts/gpu_session.sh train ...   # continue the carried runs/<task>/<run>/
@@ -42,6 +43,7 @@ case "${1:-}" in
     # records and agrees, the env step and PPO at 8192 with it, else the same without it
     if timeout 150 python3 -m olaf.step_graph --worlds 1024 --steps 40 > "$OUT/step_graph_check.txt" 2>&1
     then graph=on; override=sim.cuda_graph=true; else graph=off; override=sim.cuda_graph=false; fi
+    echo $graph > /tmp/olaf_graph_check  # what later calls on this warm host (sizes) read
     grep -v '^Module\|^Warp\|^   [A-Z"]' "$OUT/step_graph_check.txt" | tail -30
     # eager first: one run gives the ratios (graph rows only if the check passed)
     # walking only (4 rows: eager, compiled, each recorded or not); QUICK=1: no compiled rows
@@ -53,6 +55,17 @@ case "${1:-}" in
     [ "${QUICK:-}" = 2 ] && exit 0  # QUICK=2: the check and the env step only
     timeout 160 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_graph.json" \
       $override --worlds 8192 --tasks $tasks 2>&1 | grep -v "^\[olaf_" | tail -10
+    ;;
+  sizes)
+    # issue 9's tables at every size, both tasks: the env step (eager, and recorded if the graph
+    # check of an earlier call on this host passed) and PPO iterations as train.py runs them
+    graph=$(cat /tmp/olaf_graph_check 2>/dev/null || echo off)
+    timeout 250 python3 -m olaf.bench.env --device cuda:0 --worlds 1024 4096 --steps 100 \
+      --compile off --cuda-graph $([ $graph = on ] && echo both || echo off) --actions zero \
+      --json "$OUT/env_cuda_sizes_zero.json" 2>&1 | grep -v "^\[bench" | tail -30
+    timeout 300 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_sizes.json" \
+      sim.cuda_graph=$([ $graph = on ] && echo true || echo false) --worlds 1024 4096 8192 \
+      --iterations 5 2>&1 | grep -v "^\[olaf_" | tail -12
     ;;
   physics)
     # the least a short device call can bring back: the physics table at 1024, 4096, 8192
@@ -97,5 +110,5 @@ PY
       else echo "$task: no checkpoint was saved"; fi
     done
     ;;
-  *) echo "usage: $0 bench | bench-compiled | bench-floors | graph | physics | bench-train | train \"TASK [TASK ...]\" SECONDS [overrides]"; exit 2 ;;
+  *) echo "usage: $0 bench | bench-compiled | bench-floors | graph | sizes | physics | bench-train | train \"TASK [TASK ...]\" SECONDS [overrides]"; exit 2 ;;
 esac

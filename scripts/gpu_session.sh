@@ -9,6 +9,7 @@
 #   bash scripts/gpu_session.sh bench-train [args ...]     # PPO iterations, reference generator
 #   bash scripts/gpu_session.sh train "TASK [TASK]" SECONDS [key=value ...]  # train, stop at SECONDS
 #   RESUME=1 bash scripts/gpu_session.sh train ...   # continue the carried runs/<task>/<run>/
+#   GRAPH=auto bash scripts/gpu_session.sh train ... # sim.cuda_graph=true if `graph` checked it here
 # Results go to $OUT (the device tool brings that folder back).
 set -uo pipefail
 source scripts/gpu_env.sh || exit $?
@@ -57,15 +58,15 @@ case "${1:-}" in
       $override --worlds 8192 --tasks $tasks 2>&1 | grep -v "^\[olaf_" | tail -10
     ;;
   sizes)
-    # issue 9's tables at every size, both tasks: the env step (eager, and recorded if the graph
-    # check of an earlier call on this host passed) and PPO iterations as train.py runs them
+    # issue 9's tables at every size, both tasks: the env step and PPO iterations as train.py
+    # runs them, recorded if an earlier `graph` call on this host passed its check, else eager
     graph=$(cat /tmp/olaf_graph_check 2>/dev/null || echo off)
     timeout 250 python3 -m olaf.bench.env --device cuda:0 --worlds 1024 4096 --steps 100 \
-      --compile off --cuda-graph $([ $graph = on ] && echo both || echo off) --actions zero \
+      --compile off --cuda-graph $graph --actions zero \
       --json "$OUT/env_cuda_sizes_zero.json" 2>&1 | grep -v "^\[bench" | tail -30
     timeout 300 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_sizes.json" \
       sim.cuda_graph=$([ $graph = on ] && echo true || echo false) --worlds 1024 4096 8192 \
-      --iterations 5 2>&1 | grep -v "^\[olaf_" | tail -12
+      --iterations 5 2>&1 | grep -v "^\[olaf_" | tail -12  # (bench-train: the eager PPO rows)
     ;;
   physics)
     # the least a short device call can bring back: the physics table at 1024, 4096, 8192
@@ -87,6 +88,10 @@ PY
   train)
     # TASKS may name several ("olaf_walk olaf_stand"): they train side by side on the one GPU.
     tasks=$2; secs=$3; shift 3
+    # GRAPH=auto: record the step (sim.cuda_graph) if this host's graph check passed (a call
+    # of `graph` before this one); a call follows the last within seconds, or the host goes back
+    [ "${GRAPH:-}" = auto ] && [ "$(cat /tmp/olaf_graph_check 2>/dev/null)" = on ] \
+      && set -- "$@" sim.cuda_graph=true && echo "train: with sim.cuda_graph=true (graph check passed)"
     for task in $tasks; do
       # A carried runs/<task>/<run>/ (RESUME=1) continues where the last session stopped.
       prev=$(ls -d runs/"$task"/*/ 2>/dev/null | sort | tail -1)

@@ -7,7 +7,7 @@
 #   bash scripts/gpu_session.sh graph                      # the recorded step: check, env at 8192
 #   bash scripts/gpu_session.sh sizes                      # env and PPO at 1024, 4096 (, 8192)
 #   bash scripts/gpu_session.sh bench-train [args ...]     # PPO iterations, reference generator
-#   bash scripts/gpu_session.sh train "TASK [TASK]" SECONDS [key=value ...]  # train, stop at SECONDS
+#   bash scripts/gpu_session.sh train "TASK[,key=value...] ..." SECONDS [key=value ...]  # stop at SECONDS
 #   RESUME=1 bash scripts/gpu_session.sh train ...   # continue the carried runs/<task>/<run>/
 #   GRAPH=auto bash scripts/gpu_session.sh train ... # sim.cuda_graph=true if `graph` checked it here
 # Results go to $OUT (the device tool brings that folder back).
@@ -87,32 +87,45 @@ PY
     ;;
   train)
     # TASKS may name several ("olaf_walk olaf_stand"): they train side by side on the one GPU.
+    # Each may carry its own overrides after commas, an ablation with its run_name:
+    #   "olaf_walk olaf_walk,rewards.impact_reduction.weight=0,run_name=no_impact"
     tasks=$2; secs=$3; shift 3
     # GRAPH=auto: record the step (sim.cuda_graph) if this host's graph check passed (a call
     # of `graph` before this one); a call follows the last within seconds, or the host goes back
     [ "${GRAPH:-}" = auto ] && [ "$(cat /tmp/olaf_graph_check 2>/dev/null)" = on ] \
       && set -- "$@" sim.cuda_graph=true && echo "train: with sim.cuda_graph=true (graph check passed)"
-    for task in $tasks; do
+    # the newest run directory of TASK with run_name RN (none: the plain timestamped ones)
+    run_of() {
+      if [ -n "$2" ]; then ls -d runs/"$1"/*_"$2"/ 2>/dev/null | sort | tail -1
+      else ls -d runs/"$1"/*/ 2>/dev/null | grep -E '/[0-9-]{10}_[0-9-]{8}/$' | sort | tail -1; fi
+    }
+    labels=()
+    for spec in $tasks; do
+      IFS=, read -r -a parts <<< "$spec"
+      task=${parts[0]}; extra=("${parts[@]:1}")
+      rn=$(printf '%s\n' "${extra[@]}" | sed -n 's/^run_name=//p' | tail -1)
+      label=$task${rn:+_$rn}; labels+=("$label:$task:$rn")
       # A carried runs/<task>/<run>/ (RESUME=1) continues where the last session stopped.
-      prev=$(ls -d runs/"$task"/*/ 2>/dev/null | sort | tail -1)
+      prev=$(run_of "$task" "$rn")
       args=(task="$task")
       [ -n "${RESUME:-}" ] && [ -n "$prev" ] && args=(resume="$prev")
       # SIGINT is the trainer's Ctrl-C: it finishes the iteration, saves a checkpoint, exits 0.
       # (-k: a trainer that does not stop within a minute of the signal is killed)
-      ( timeout -s INT -k 60 "$secs" python3 train.py "${args[@]}" "$@" \
-          > "$OUT/train_$task.log" 2>&1 ) &
+      ( timeout -s INT -k 60 "$secs" python3 train.py "${args[@]}" "${extra[@]}" "$@" \
+          > "$OUT/train_$label.log" 2>&1 ) &
     done
     wait
-    for task in $tasks; do
-      grep -v "^\s*$" "$OUT/train_$task.log" | tail -25
-      run=$(ls -d runs/"$task"/*/ 2>/dev/null | sort | tail -1)
-      [ -n "$run" ] || { echo "no run directory for $task"; continue; }
-      tar czf "$OUT/run_${task}.tgz" --exclude='model_*.pt' "$run"
+    for entry in "${labels[@]}"; do
+      IFS=: read -r label task rn <<< "$entry"
+      tr '\r' '\n' < "$OUT/train_$label.log" | grep -v '^\s*$\|^reference library' | tail -25
+      run=$(run_of "$task" "$rn")
+      [ -n "$run" ] || { echo "no run directory for $label"; continue; }
+      tar czf "$OUT/run_${label}.tgz" --exclude='model_*.pt' "$run"
       # the newest checkpoint only (by its number): one is ~14 MB, a returned file <= 16 MiB;
       # scripts/gpu_unpack.sh puts it back into its run directory here
       n=$(ls "$run" | sed -n 's/^model_\([0-9]*\)\.pt$/\1/p' | sort -n | tail -1)
-      if [ -n "$n" ]; then cp "${run}model_$n.pt" "$OUT/${task}_model_$n.pt"
-      else echo "$task: no checkpoint was saved"; fi
+      if [ -n "$n" ]; then cp "${run}model_$n.pt" "$OUT/${label}_model_$n.pt"
+      else echo "$label: no checkpoint was saved"; fi
     done
     ;;
   *) echo "usage: $0 bench | bench-compiled | bench-floors | graph | sizes | physics | bench-train | train \"TASK [TASK ...]\" SECONDS [overrides]"; exit 2 ;;

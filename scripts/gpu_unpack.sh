@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Unpack what `scripts/gpu_session.sh train` returned (the device tool's files_at folder) into
-# runs/: each run_<task>.tgz, and its <task>_model_<n>.pt back into that run's directory, so
+# runs/: each run_<label>.tgz (label: the task, plus _<run_name> for an ablation), and its
+# <label>_model_<n>.pt back into that run's directory, so
 # `python play.py runs/<task>/<run>` and `python -m olaf.rl.ship` work, and the next GPU session
 # can carry runs/<task>/<run>/ and continue it (RESUME=1 bash scripts/gpu_session.sh train ...).
 #   bash scripts/gpu_unpack.sh FILES_AT

@@ -9,12 +9,20 @@
 #   bash scripts/gpu_session.sh bench-train [args ...]     # PPO iterations, reference generator
 #   bash scripts/gpu_session.sh train "TASK[,key=value...] ..." SECONDS [key=value ...]  # stop at SECONDS
 #   RESUME=1 bash scripts/gpu_session.sh train ...   # continue the carried runs/<task>/<run>/
-#   GRAPH=auto bash scripts/gpu_session.sh train ... # sim.cuda_graph=true if `graph` checked it here
+#   GRAPH=auto bash scripts/gpu_session.sh train ... # sim.cuda_graph=true if the graph check passes
 # Results go to $OUT (the device tool brings that folder back).
 set -uo pipefail
 source scripts/gpu_env.sh || exit $?
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
+# The recorded step against the eager one (olaf.step_graph), once per host: "on" if it records
+# and agrees; later calls on this warm host (sizes, train with GRAPH=auto) read the verdict.
+graph_check() {
+  [ -f /tmp/olaf_graph_check ] && return 0
+  if timeout 150 python3 -m olaf.step_graph --worlds 1024 --steps 40 > "$OUT/step_graph_check.txt" 2>&1
+  then echo on > /tmp/olaf_graph_check; else echo off > /tmp/olaf_graph_check; fi
+  grep -v '^Module\|^Warp\|^   [A-Z"]' "$OUT/step_graph_check.txt" | tail -30
+}
 case "${1:-}" in
   bench)
     # each stage is bounded so that one device call (600 s at most, ~15 s of it setup) returns
@@ -42,10 +50,8 @@ case "${1:-}" in
   graph)
     # the whole step as one CUDA graph (sim.cuda_graph): against the eager step first; if it
     # records and agrees, the env step and PPO at 8192 with it, else the same without it
-    if timeout 150 python3 -m olaf.step_graph --worlds 1024 --steps 40 > "$OUT/step_graph_check.txt" 2>&1
-    then graph=on; override=sim.cuda_graph=true; else graph=off; override=sim.cuda_graph=false; fi
-    echo $graph > /tmp/olaf_graph_check  # what later calls on this warm host (sizes) read
-    grep -v '^Module\|^Warp\|^   [A-Z"]' "$OUT/step_graph_check.txt" | tail -30
+    graph_check; graph=$(cat /tmp/olaf_graph_check)
+    override=sim.cuda_graph=$([ $graph = on ] && echo true || echo false)
     # eager first: one run gives the ratios (graph rows only if the check passed)
     # walking only (4 rows: eager, compiled, each recorded or not); QUICK=1: no compiled rows
     compile=$([ -n "${QUICK:-}" ] && echo off || echo both)
@@ -59,12 +65,12 @@ case "${1:-}" in
     ;;
   sizes)
     # issue 9's tables at every size, both tasks: the env step and PPO iterations as train.py
-    # runs them, recorded if an earlier `graph` call on this host passed its check, else eager
-    graph=$(cat /tmp/olaf_graph_check 2>/dev/null || echo off)
-    timeout 250 python3 -m olaf.bench.env --device cuda:0 --worlds 1024 4096 --steps 100 \
+    # runs them, recorded if the graph check passes on this host, else eager
+    graph_check; graph=$(cat /tmp/olaf_graph_check)
+    timeout 200 python3 -m olaf.bench.env --device cuda:0 --worlds 1024 4096 --steps 100 \
       --compile off --cuda-graph $graph --actions zero \
       --json "$OUT/env_cuda_sizes_zero.json" 2>&1 | grep -v "^\[bench" | tail -30
-    timeout 300 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_sizes.json" \
+    timeout 230 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_sizes.json" \
       sim.cuda_graph=$([ $graph = on ] && echo true || echo false) --worlds 1024 4096 8192 \
       --iterations 5 2>&1 | grep -v "^\[olaf_" | tail -12  # (bench-train: the eager PPO rows)
     ;;
@@ -90,9 +96,9 @@ PY
     # Each may carry its own overrides after commas, an ablation with its run_name:
     #   "olaf_walk olaf_walk,rewards.impact_reduction.weight=0,run_name=no_impact"
     tasks=$2; secs=$3; shift 3
-    # GRAPH=auto: record the step (sim.cuda_graph) if this host's graph check passed (a call
-    # of `graph` before this one); a call follows the last within seconds, or the host goes back
-    [ "${GRAPH:-}" = auto ] && [ "$(cat /tmp/olaf_graph_check 2>/dev/null)" = on ] \
+    # GRAPH=auto: record the step (sim.cuda_graph) if the graph check passes on this host (run
+    # here first unless an earlier call on it ran it: about a minute)
+    [ "${GRAPH:-}" = auto ] && graph_check && [ "$(cat /tmp/olaf_graph_check)" = on ] \
       && set -- "$@" sim.cuda_graph=true && echo "train: with sim.cuda_graph=true (graph check passed)"
     # the newest run directory of TASK with run_name RN (none: the plain timestamped ones)
     run_of() {

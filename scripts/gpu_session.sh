@@ -16,12 +16,16 @@ source scripts/gpu_env.sh || exit $?
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
 # The recorded step against the eager one (olaf.step_graph), once per host: "on" if it records
-# and agrees; later calls on this warm host (sizes, train with GRAPH=auto) read the verdict.
+# and agrees; later calls on this warm host (sizes, train with GRAPH=auto) reuse the verdict.
+# Sets graph (on/off) and graph_override (the sim.cuda_graph override it implies).
 graph_check() {
-  [ -f /tmp/olaf_graph_check ] && return 0
-  if timeout 150 python3 -m olaf.step_graph --worlds 1024 --steps 40 > "$OUT/step_graph_check.txt" 2>&1
-  then echo on > /tmp/olaf_graph_check; else echo off > /tmp/olaf_graph_check; fi
-  grep -v '^Module\|^Warp\|^   [A-Z"]' "$OUT/step_graph_check.txt" | tail -30
+  if [ ! -f /tmp/olaf_graph_check ]; then
+    if timeout 150 python3 -m olaf.step_graph --worlds 1024 --steps 40 > "$OUT/step_graph_check.txt" 2>&1
+    then echo on > /tmp/olaf_graph_check; else echo off > /tmp/olaf_graph_check; fi
+    grep -v '^Module\|^Warp\|^   [A-Z"]' "$OUT/step_graph_check.txt" | tail -30
+  fi
+  graph=$(cat /tmp/olaf_graph_check)
+  graph_override=sim.cuda_graph=$([ "$graph" = on ] && echo true || echo false)
 }
 case "${1:-}" in
   bench)
@@ -50,8 +54,7 @@ case "${1:-}" in
   graph)
     # the whole step as one CUDA graph (sim.cuda_graph): against the eager step first; if it
     # records and agrees, the env step and PPO at 8192 with it, else the same without it
-    graph_check; graph=$(cat /tmp/olaf_graph_check)
-    override=sim.cuda_graph=$([ $graph = on ] && echo true || echo false)
+    graph_check
     # eager first: one run gives the ratios (graph rows only if the check passed)
     # walking only (4 rows: eager, compiled, each recorded or not); QUICK=1: no compiled rows
     compile=$([ -n "${QUICK:-}" ] && echo off || echo both)
@@ -61,18 +64,18 @@ case "${1:-}" in
       --json "$OUT/env_cuda_graph_zero.json" 2>&1 | grep -v "^\[bench" | tail -30
     [ "${QUICK:-}" = 2 ] && exit 0  # QUICK=2: the check and the env step only
     timeout 160 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_graph.json" \
-      $override --worlds 8192 --tasks $tasks 2>&1 | grep -v "^\[olaf_" | tail -10
+      $graph_override --worlds 8192 --tasks $tasks 2>&1 | grep -v "^\[olaf_" | tail -10
     ;;
   sizes)
     # issue 9's tables at every size, both tasks: the env step and PPO iterations as train.py
     # runs them, recorded if the graph check passes on this host, else eager
-    graph_check; graph=$(cat /tmp/olaf_graph_check)
+    graph_check
     timeout 200 python3 -m olaf.bench.env --device cuda:0 --worlds 1024 4096 --steps 100 \
       --compile off --cuda-graph $graph --actions zero \
       --json "$OUT/env_cuda_sizes_zero.json" 2>&1 | grep -v "^\[bench" | tail -30
     timeout 230 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_sizes.json" \
-      sim.cuda_graph=$([ $graph = on ] && echo true || echo false) --worlds 1024 4096 8192 \
-      --iterations 5 2>&1 | grep -v "^\[olaf_" | tail -12  # (bench-train: the eager PPO rows)
+      $graph_override --worlds 1024 4096 8192 \
+      --iterations 5 2>&1 | grep -v "^\[olaf_" | tail -12  # eager PPO rows: bench-train
     ;;
   physics)
     # the least a short device call can bring back: the physics table at 1024, 4096, 8192
@@ -98,12 +101,11 @@ PY
     tasks=$2; secs=$3; shift 3
     # GRAPH=auto: record the step (sim.cuda_graph) if the graph check passes on this host (run
     # here first unless an earlier call on it ran it: about a minute)
-    [ "${GRAPH:-}" = auto ] && graph_check && [ "$(cat /tmp/olaf_graph_check)" = on ] \
-      && set -- "$@" sim.cuda_graph=true && echo "train: with sim.cuda_graph=true (graph check passed)"
-    # the newest run directory of TASK with run_name RN (none: the plain timestamped ones)
+    [ "${GRAPH:-}" = auto ] && graph_check && [ "$graph" = on ] \
+      && set -- "$@" "$graph_override" && echo "train: with sim.cuda_graph=true (graph check passed)"
+    # the newest run directory of TASK named <timestamp>[_RN] (RN: its run_name, or none)
     run_of() {
-      if [ -n "$2" ]; then ls -d runs/"$1"/*_"$2"/ 2>/dev/null | sort | tail -1
-      else ls -d runs/"$1"/*/ 2>/dev/null | grep -E '/[0-9-]{10}_[0-9-]{8}/$' | sort | tail -1; fi
+      ls -d runs/"$1"/*/ 2>/dev/null | grep -E "/[0-9-]{10}_[0-9-]{8}${2:+_$2}/\$" | sort | tail -1
     }
     labels=()
     for spec in $tasks; do
@@ -134,5 +136,5 @@ PY
       else echo "$label: no checkpoint was saved"; fi
     done
     ;;
-  *) echo "usage: $0 bench | bench-compiled | bench-floors | graph | sizes | physics | bench-train | train \"TASK [TASK ...]\" SECONDS [overrides]"; exit 2 ;;
+  *) echo "usage: $0 bench | bench-compiled | bench-floors | graph | sizes | physics | bench-train | train \"TASK[,key=value...] ...\" SECONDS [overrides]"; exit 2 ;;
 esac

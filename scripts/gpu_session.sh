@@ -62,6 +62,11 @@ case "${1:-}" in
     timeout 280 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
       --tasks $tasks --compile $compile --cuda-graph $([ $graph = on ] && echo both || echo off) --actions zero \
       --json "$OUT/env_cuda_graph_zero.json" 2>&1 | grep -v "^\[bench" | tail -30
+    # the same with the next episodes drawn for all worlds every 24 steps (sim.reset_pool_every)
+    # instead of inside every step's mask reset
+    timeout 150 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
+      --tasks $tasks --compile off --cuda-graph $graph --actions zero sim.reset_pool_every=24 \
+      --json "$OUT/env_cuda_graph_pool_zero.json" 2>&1 | grep -v "^\[bench" | tail -12
     [ "${QUICK:-}" = 2 ] && exit 0  # QUICK=2: the check and the env step only
     timeout 160 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_graph.json" \
       $graph_override --worlds 8192 --tasks $tasks 2>&1 | grep -v "^\[olaf_" | tail -10

@@ -13,7 +13,14 @@ import torch
 
 from olaf.config import ConfigError
 from olaf.env import OlafEnv
-from olaf.step_graph import StepGraph, format_path, host_values, state_tensors
+from olaf.step_graph import (
+    StepGraph,
+    compare_steps,
+    format_path,
+    graph_verdict,
+    host_values,
+    state_tensors,
+)
 from olaf.tasks import load_task
 
 NUM = 4
@@ -177,3 +184,26 @@ def test_pooled_starts_are_state_a_recorded_step_reads_in_place(robot):
         obs_p = pinned.step(zero)[0]
         torch.testing.assert_close(obs_p["critic"], obs_e["critic"], rtol=0, atol=0)
     assert all(pinned._start_pool[k] is v for k, v in pool.items())
+
+
+def test_the_graph_check_passes_a_step_that_matches_the_eager_one_and_fails_one_that_does_not(
+    robot,
+):
+    """check_step_graph's comparison and verdict, on the CPU: the eager twin of the recorded
+    step matches the eager step exactly; a step with its PD targets off by 0.05 rad at one joint
+    is caught, even with a second eager run as the noise floor."""
+    eager, twin, pinned, off = (_env(robot, "olaf_walk") for _ in range(4))
+    pinned._step_graph = StepGraph(pinned, record=False)
+    off.q_default[..., 0] += 0.05
+    zero = torch.zeros(NUM, eager.num_actions)
+    for env in (eager, twin, off):
+        for _ in range(pinned._step_graph.steps_at_construction):
+            env.step(zero)
+    cmp = compare_steps(eager, {"recorded": pinned, "eager_twin": twin, "off": off}, steps=10)
+    diffs = cmp["max_abs_diff"]
+    assert cmp["worlds_compared"] == NUM and len(cmp["qpos_diff_by_step"]["recorded"]) == 10
+    assert diffs["recorded"] == diffs["eager_twin"] == {"qpos": 0, "critic_obs": 0, "reward": 0}
+    passed, reason = graph_verdict(diffs["recorded"], diffs["eager_twin"])
+    assert passed, reason
+    passed, reason = graph_verdict(diffs["off"], diffs["eager_twin"])
+    assert not passed and diffs["off"]["qpos"] > 1e-3, reason

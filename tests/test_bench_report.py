@@ -18,6 +18,8 @@ def test_marked_tables_are_refilled_from_their_json(tmp_path):
         "env_steps_per_s": 9.0e5, "env_ms_per_step": 9.1, "env_over_physics_limit": 0.9,
         "stages_ms": {"physics": 8.0, "rewards": 1.0}, "gpu_memory_used_gb": 10.0,
         "host_syncs_in_env_step": "none", "sim_ms_on_env_states": 8.19, "env_over_own_physics": 0.9,
+        "solver": {"contacts_per_world": 4.2, "solver_iterations_mean": 1.3,
+                   "solver_iterations_worst_world": 6.0},
     }  # fmt: skip
     (bench / "env_cuda.json").write_text(json.dumps({"meta": {}, "rows": [row]}))
     doc = tmp_path / "perf.md"
@@ -30,7 +32,7 @@ def test_marked_tables_are_refilled_from_their_json(tmp_path):
     assert "stale" not in text and text.startswith("intro\n") and text.endswith("end\n")
     assert (
         "| olaf_walk | 8,192 | no | no | 1,000,000 | 950,000 | 900,000 | 9.10 | 90.0 % | 8.19 "
-        "| 90.0 % | none |" in text
+        "| 90.0 % | 4.2 | 1.3 / 6.0 | none |" in text
     )
     assert "| physics | 8.000 | 88.9 % |" in text
     # a second pass changes nothing

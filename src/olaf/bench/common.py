@@ -94,3 +94,28 @@ def run_tasks(
     if args.json:
         print(f"wrote {args.json}")
     return rows
+
+
+def solver_load(sim, steps: int = 10) -> dict:
+    """What the current states cost the constraint solver, read after each of ``steps`` more
+    simulator steps (host reads: run it outside any timed pass, and restore the state after).
+    MuJoCo-Warp's solver loop runs until the slowest world has converged (or ``opt.iterations``),
+    so on a GPU a substep costs the worst world's iterations, not the mean's. Iterations are
+    those of each step's last substep."""
+    import numpy as np
+
+    d, n = sim.data, sim.num_worlds
+    contacts, its = [], []
+    for _ in range(steps):
+        sim.step()
+        contacts.append(float(d.nacon.numpy()[0]) / n)
+        its.append(d.solver_niter.numpy().copy())
+    its = np.stack(its)
+    cap = int(sim.model.opt.iterations)
+    return {
+        "contacts_per_world": float(np.mean(contacts)),
+        "solver_iterations_mean": float(its.mean()),
+        "solver_iterations_worst_world": float(its.max(axis=1).mean()),
+        "solver_at_iteration_cap": float((its >= cap).mean()),
+        "solver_iteration_cap": cap,
+    }

@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import torch
 
-from olaf.bench.common import run_tasks, task_parser
+from olaf.bench.common import run_tasks, solver_load, task_parser
 from olaf.profiling import launches_by_stage
 
 
@@ -178,6 +178,7 @@ def bench_env(
     _sync(dev)
     own_physics_s = time.perf_counter() - t0
     env.sim.check()  # an overflow here would be undone by load_state, and the time meaningless
+    solver = solver_load(env.sim)  # what in these states the physics pays for (host reads)
     env.sim.load_state(snapshot)
 
     if cuda_graph:  # one replay: no stages inside to time or count
@@ -209,6 +210,7 @@ def bench_env(
         "actions": actions,
         "sim_ms_on_env_states": 1e3 * own_physics_s / steps,
         "env_over_own_physics": own_physics_s / env_s,
+        "solver": solver,
         "stages_ms": stages,
         # torch launches per step by stage (CPU: computing ATen ops); physics is one Warp graph
         "launches_per_step": launches,

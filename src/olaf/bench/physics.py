@@ -24,7 +24,7 @@ import mujoco_warp as mjw
 import torch
 import warp as wp
 
-from olaf.bench.common import device_meta, run_rows
+from olaf.bench.common import device_meta, run_rows, solver_load
 
 CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
@@ -75,6 +75,7 @@ def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, u
         sim.step()
     full_s = _timed(sim, sim.step, steps)
     sim.check()  # raises if the run overflowed a buffer: the numbers would be meaningless
+    solver = solver_load(sim)  # the contacts and solver iterations the full step paid for
     from olaf.reference import bench_generator
 
     # The reference generator runs once per policy step beside the simulator step (issue: it must
@@ -106,6 +107,7 @@ def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, u
         "nconmax": sim.nconmax,
         "njmax": sim.njmax,
         "check_graph": graph_report,
+        "solver": solver,
     }
 
 

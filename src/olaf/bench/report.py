@@ -45,11 +45,24 @@ def physics_table(data: dict) -> str:
             f"{r['full_ms_per_policy_step']:.2f}",
             _pct(r["full_physics_steps_per_s"] / r["bare_physics_steps_per_s"]),
             f"{r['reference_ms']:.3f}" if "reference_ms" in r else "-",
+            *_solver_cells(r.get("solver")),
         ]
         for r in data["results"]
     ]
     head = ["worlds", "bare physics steps/s", "full physics steps/s", "policy steps/s"]
-    return _table(head + ["ms per policy step", "full / bare", "reference f ms"], rows)
+    head += ["ms per policy step", "full / bare", "reference f ms"]
+    return _table(head + SOLVER_HEAD, rows)
+
+
+SOLVER_HEAD = ["contacts / world", "solver its: mean / worst world"]
+
+
+def _solver_cells(solver: dict | None) -> list[str]:
+    """``olaf.bench.common.solver_load``'s numbers, or dashes for rows measured before it."""
+    if not solver:
+        return ["-", "-"]
+    its = f"{solver['solver_iterations_mean']:.1f} / {solver['solver_iterations_worst_world']:.1f}"
+    return [f"{solver['contacts_per_world']:.1f}", its]
 
 
 def env_table(data: dict) -> str:
@@ -66,13 +79,14 @@ def env_table(data: dict) -> str:
             _pct(r["env_over_physics_limit"]),
             f"{r['sim_ms_on_env_states']:.2f}" if "sim_ms_on_env_states" in r else "-",
             _pct(r["env_over_own_physics"]) if "env_over_own_physics" in r else "-",
+            *_solver_cells(r.get("solver")),
             r.get("host_syncs_in_env_step") or "not checked",
         ]
         for r in data["rows"]
     ]
     head = ["task", "worlds", "compiled", "graph", "physics limit (bare / 12)", "sim steps/s"]
     head += ["env steps/s", "ms per step", "env / limit", "sim ms on its states"]
-    head += ["env / own physics"]
+    head += ["env / own physics", *SOLVER_HEAD]
     return _table(head + ["host syncs in env.step"], rows)
 
 

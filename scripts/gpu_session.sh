@@ -112,6 +112,9 @@ PY
     run_of() {
       ls -d runs/"$1"/*/ 2>/dev/null | grep -E "/[0-9-]{10}_[0-9-]{8}${2:+_$2}/\$" | sort | tail -1
     }
+    # runs packed by scripts/gpu_carry_run.py (carried as .carry/): into runs/, never over a
+    # file the host already has (a newer checkpoint from an earlier call on this host)
+    [ -d .carry/runs ] && cp -rn .carry/runs/. runs/ && echo "train: carried runs unpacked"
     labels=()
     for spec in $tasks; do
       IFS=, read -r -a parts <<< "$spec"

@@ -9,6 +9,7 @@
 #   bash scripts/gpu_session.sh bench-train [args ...]     # PPO iterations, reference generator
 #   bash scripts/gpu_session.sh train "TASK[,key=value...] ..." SECONDS [key=value ...]  # stop at SECONDS
 #   RESUME=1 bash scripts/gpu_session.sh train ...   # continue the carried runs/<task>/<run>/
+#     (or .carry/runs/..., packed small by scripts/gpu_carry_run.py to travel with .whl2)
 #   GRAPH=auto bash scripts/gpu_session.sh train ... # sim.cuda_graph=true if the graph check passes
 # Results go to $OUT (the device tool brings that folder back).
 set -uo pipefail

@@ -35,6 +35,12 @@ def test_marked_tables_are_refilled_from_their_json(tmp_path):
         "| 90.0 % | 4.2 | 1.3 / 6.0 | none |" in text
     )
     assert "| physics | 8.000 | 88.9 % |" in text
+    # rows measured since the bare step on the environment's own states show both
+    row.update(bare_ms_on_env_states=7.5, env_over_own_bare_physics=0.824)
+    (bench / "env_cuda.json").write_text(json.dumps({"meta": {}, "rows": [row]}))
+    update(doc, bench)
+    assert "| 8.19 / 7.50 | 90.0 % / 82.4 % | 4.2 |" in doc.read_text()
+    text = doc.read_text()
     # a second pass changes nothing
     assert update(doc, bench) and doc.read_text() == text
 

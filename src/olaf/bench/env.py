@@ -133,7 +133,7 @@ def bench_env(
     actions: str = "random",
     cuda_graph: bool = False,
 ) -> dict:
-    from olaf.bench.physics import bench_worlds
+    from olaf.bench.physics import bare_step, bench_worlds
     from olaf.env import make_env
 
     if compiled:  # every env shares the compiled functions' cache: start each row afresh
@@ -179,6 +179,17 @@ def bench_env(
     own_physics_s = time.perf_counter() - t0
     env.sim.check()  # an overflow here would be undone by load_state, and the time meaningless
     solver = solver_load(env.sim)  # what in these states the physics pays for (host reads)
+    # and the bare mjw.step from the same states: the issue's physics limit, on these states
+    env.sim.load_state(snapshot)
+    bare = bare_step(env.sim, use_graph=True)
+    bare()
+    _sync(dev)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        bare()
+    _sync(dev)
+    own_bare_s = time.perf_counter() - t0
+    env.sim.check()
     env.sim.load_state(snapshot)
 
     if cuda_graph:  # one replay: no stages inside to time or count
@@ -210,6 +221,8 @@ def bench_env(
         "actions": actions,
         "sim_ms_on_env_states": 1e3 * own_physics_s / steps,
         "env_over_own_physics": own_physics_s / env_s,
+        "bare_ms_on_env_states": 1e3 * own_bare_s / steps,
+        "env_over_own_bare_physics": own_bare_s / env_s,
         "solver": solver,
         "stages_ms": stages,
         # torch launches per step by stage (CPU: computing ATen ops); physics is one Warp graph

@@ -39,6 +39,26 @@ def _timed(sim, fn, steps: int) -> float:
     return time.perf_counter() - t0
 
 
+def bare_step(sim, use_graph: bool = True):
+    """A callable: one policy step of plain ``mjw.step`` substeps with ``ctrl`` held as it is
+    (no actuator pipeline, no accumulators): the bare physics, captured as a graph or launched
+    plainly. Holding the torques the PD settled at, robots sag over many steps."""
+
+    def launches():
+        for _ in range(sim.decimation):
+            mjw.step(sim.model, sim.data)
+
+    if use_graph:
+        graph = sim.capture_graph(launches)
+        return lambda: sim.launch_graph(graph)
+
+    def plain():
+        with sim._scoped():
+            launches()
+
+    return plain
+
+
 def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, use_graph: bool):
     from olaf.sim import Simulator, check_graph
 
@@ -51,21 +71,7 @@ def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, u
         sim.step()
     start = sim.save_state()
 
-    def bare_launches():
-        for _ in range(sim.decimation):
-            mjw.step(sim.model, sim.data)
-
-    if use_graph:
-        bare_graph = sim.capture_graph(bare_launches)
-
-        def bare():
-            sim.launch_graph(bare_graph)
-    else:
-
-        def bare():
-            with sim._scoped():
-                bare_launches()
-
+    bare = bare_step(sim, use_graph)
     for _ in range(warmup):
         bare()
     bare_s = _timed(sim, bare, steps)

@@ -54,6 +54,14 @@ def physics_table(data: dict) -> str:
     return _table(head + SOLVER_HEAD, rows)
 
 
+def _own(r: dict, full: str, bare: str, fmt: str) -> str:
+    """'full / bare' of a row's own-state physics numbers (bare: rows measured since it was)."""
+    if full not in r:
+        return "-"
+    cell = fmt.format(r[full]).replace("%", " %")
+    return cell + (" / " + fmt.format(r[bare]).replace("%", " %") if bare in r else "")
+
+
 SOLVER_HEAD = ["contacts / world", "solver its: mean / worst world"]
 
 
@@ -77,16 +85,16 @@ def env_table(data: dict) -> str:
             f"{r['env_steps_per_s']:,.0f}",
             f"{r['env_ms_per_step']:.2f}",
             _pct(r["env_over_physics_limit"]),
-            f"{r['sim_ms_on_env_states']:.2f}" if "sim_ms_on_env_states" in r else "-",
-            _pct(r["env_over_own_physics"]) if "env_over_own_physics" in r else "-",
+            _own(r, "sim_ms_on_env_states", "bare_ms_on_env_states", "{:.2f}"),
+            _own(r, "env_over_own_physics", "env_over_own_bare_physics", "{:.1%}"),
             *_solver_cells(r.get("solver")),
             r.get("host_syncs_in_env_step") or "not checked",
         ]
         for r in data["rows"]
     ]
     head = ["task", "worlds", "compiled", "graph", "physics limit (bare / 12)", "sim steps/s"]
-    head += ["env steps/s", "ms per step", "env / limit", "sim ms on its states"]
-    head += ["env / own physics", *SOLVER_HEAD]
+    head += ["env steps/s", "ms per step", "env / limit", "physics ms on its states: full / bare"]
+    head += ["env / own physics: full / bare", *SOLVER_HEAD]
     return _table(head + ["host syncs in env.step"], rows)
 
 

@@ -71,6 +71,10 @@ case "${1:-}" in
     [ "${QUICK:-}" = 2 ] && exit 0  # QUICK=2: the check and the env step only
     timeout 160 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_graph.json" \
       $graph_override --worlds 8192 --tasks $tasks 2>&1 | grep -v "^\[olaf_" | tail -10
+    # PPO with the reset pool too (recorded if the check passed): whether training should use it
+    timeout 120 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_graph_pool.json" \
+      $graph_override sim.reset_pool_every=24 --worlds 8192 --tasks $tasks --iterations 5 2>&1 \
+      | grep -v "^\[olaf_" | tail -6
     ;;
   sizes)
     # issue 9's tables at every size, both tasks: the env step and PPO iterations as train.py

@@ -72,7 +72,7 @@ case "${1:-}" in
     timeout 160 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_graph.json" \
       $graph_override --worlds 8192 --tasks $tasks 2>&1 | grep -v "^\[olaf_" | tail -10
     # PPO with the reset pool too (recorded if the check passed): whether training should use it
-    timeout 120 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_graph_pool.json" \
+    timeout 90 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_graph_pool.json" \
       $graph_override sim.reset_pool_every=24 --worlds 8192 --tasks $tasks --iterations 5 2>&1 \
       | grep -v "^\[olaf_" | tail -6
     ;;
@@ -119,7 +119,10 @@ PY
     }
     # runs packed by scripts/gpu_carry_run.py (carried as .carry/): into runs/, never over a
     # file the host already has (a newer checkpoint from an earlier call on this host)
-    [ -d .carry/runs ] && cp -rn .carry/runs/. runs/ && echo "train: carried runs unpacked"
+    # (file by file: a carried checkpoint joins a run the host has; resume takes the newest)
+    if [ -d .carry/runs ]; then
+      mkdir -p runs && cp -rn .carry/runs/. runs/ 2>/dev/null; echo "train: carried runs unpacked"
+    fi
     labels=()
     for spec in $tasks; do
       IFS=, read -r -a parts <<< "$spec"

@@ -207,3 +207,11 @@ def test_the_graph_check_passes_a_step_that_matches_the_eager_one_and_fails_one_
     assert passed, reason
     passed, reason = graph_verdict(diffs["off"], diffs["eager_twin"])
     assert not passed and diffs["off"]["qpos"] > 1e-3, reason
+
+
+def test_a_nan_in_the_recorded_step_fails_the_graph_check():
+    same = {"qpos": 0.0, "critic_obs": 0.0, "reward": 0.0}
+    assert graph_verdict(same, same)[0]
+    assert not graph_verdict({**same, "qpos": float("nan")}, same)[0]
+    assert not graph_verdict({**same, "reward": 2e-3}, same)[0]
+    assert graph_verdict({**same, "reward": 2e-3}, {**same, "reward": 1e-3})[0]  # GPU noise

@@ -37,6 +37,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import gc
+import math
 import types
 
 import torch
@@ -341,11 +342,14 @@ def compare_steps(reference, others: dict, steps: int = 40, action_gain: float =
     in qpos, critic observation and reward on the compared worlds, the qpos difference after each
     step (a bug shows as a jump at one step, rounding as slow growth), and how many worlds were
     compared."""
-    n, dev = reference.num_envs, reference.device
+    dev = reference.device
     gen = torch.Generator(device=dev).manual_seed(1)
     dim = reference.obs["critic"].shape[1]
     weights = 0.05 * torch.randn(dim, reference.num_actions, generator=gen, device=dev)
-    kept = torch.ones(n, dtype=torch.bool, device=dev)
+    # a world some run reset before the comparison (during a warm-up) started elsewhere
+    kept = torch.ones_like(reference.episode_step, dtype=torch.bool)
+    for env in others.values():
+        kept &= env.episode_step == reference.episode_step
     names = list(others)
     worst = {k: {"qpos": 0.0, "critic_obs": 0.0, "reward": 0.0} for k in names}
     by_step = {k: [] for k in names}
@@ -361,15 +365,15 @@ def compare_steps(reference, others: dict, steps: int = 40, action_gain: float =
             torch.manual_seed(1000 + k)
             outs[name] = env.step(action_gain * torch.tanh(env.obs["critic"] @ weights))
             kept &= ~(outs[name][2] | outs[name][3])
-        rows = kept[:, None]
         for name, (obs, rew, _, _, _) in outs.items():
             d = {
-                "qpos": ((reference.sim.views.qpos - others[name].sim.views.qpos).abs() * rows),
-                "critic_obs": ((obs_r["critic"] - obs["critic"]).abs() * rows),
-                "reward": ((rew_r - rew).abs() * kept),
+                "qpos": reference.sim.views.qpos - others[name].sim.views.qpos,
+                "critic_obs": obs_r["critic"] - obs["critic"],
+                "reward": rew_r - rew,
             }
-            d = {key: float(v.max()) for key, v in d.items()}
-            worst[name] = {key: max(worst[name][key], v) for key, v in d.items()}
+            # selected, not multiplied by the mask: a NaN anywhere compared must stay a NaN
+            d = {key: _largest(v.abs()[kept]) for key, v in d.items()}
+            worst[name] = {key: _worse(worst[name][key], v) for key, v in d.items()}
             by_step[name].append(d["qpos"])
     return {
         "max_abs_diff": worst,
@@ -378,17 +382,31 @@ def compare_steps(reference, others: dict, steps: int = 40, action_gain: float =
     }
 
 
+def _largest(x: torch.Tensor) -> float:
+    """The largest element (NaN if any is NaN; 0 for none)."""
+    if x.numel() == 0:
+        return 0.0
+    return float("nan") if bool(torch.isnan(x).any()) else float(x.max())
+
+
+def _worse(a: float, b: float) -> float:
+    return b if math.isnan(b) or b > a else a
+
+
 def graph_verdict(recorded: dict, twin: dict, atol: float = 1e-3, factor: float = 10.0):
     """(passed, reason): the recorded step's largest differences from the eager step (qpos,
     critic observation, reward: ``compare_steps``' ``max_abs_diff``), given a second eager run's
     own (``twin``: what the GPU's order of atomic sums alone makes from the same seed). Each
     passes within ``atol``, or within ``factor`` x the twin's where the eager step does not
-    even agree with itself that closely."""
+    even agree with itself that closely. The bound is the twin's worst world: one chaotic world
+    there widens it for all (a bug usually moves every world; the step-by-step qpos difference
+    shows which it was). The policy's observation is not compared: its sensor noise is drawn
+    from the generator, whose offsets in a replay are torch's business."""
     failed, lines = [], []
     for key, value in recorded.items():
         bound = max(atol, factor * twin[key])
         lines.append(f"{key} {value:.2e} (bound {bound:.2e}, eager - eager {twin[key]:.2e})")
-        if value > bound:
+        if not value <= bound:  # a NaN fails
             failed.append(key)
     reason = "recorded - eager: " + ", ".join(lines)
     return not failed, reason

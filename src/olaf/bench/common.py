@@ -49,11 +49,18 @@ def run_rows(
     key: str = "rows",
 ) -> list[dict]:
     """measure(*case) for each case, with a progress line before and the file rewritten after."""
+    import gc
+
     rows: list[dict] = []
     for case in cases:
         print(f"[{label}] {', '.join(map(str, case))} ...", flush=True)
         rows.append(measure(*case))
         write_json(json_path, meta, rows, key)
+        # the row's environment is gone: give its memory back before the next row measures
+        # the device's (Warp's memory pool may still hold some of it)
+        gc.collect()
+        if torch.cuda.is_available():
+            torch.cuda.empty_cache()
     return rows
 
 

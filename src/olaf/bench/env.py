@@ -133,7 +133,7 @@ def bench_env(
     actions: str = "random",
     cuda_graph: bool = False,
 ) -> dict:
-    from olaf.bench.physics import bare_step, bench_worlds
+    from olaf.bench.physics import bare_step, bench_worlds, timed
     from olaf.env import make_env
 
     if compiled:  # every env shares the compiled functions' cache: start each row afresh
@@ -171,25 +171,17 @@ def bench_env(
     # more than the standing ones of the physics benchmark): what the managers and resets add
     # on top of their own physics.
     snapshot = env.sim.save_state()
-    _sync(dev)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        env.sim.step()
-    _sync(dev)
-    own_physics_s = time.perf_counter() - t0
+    own_physics_s = timed(env.sim, env.sim.step, steps)
     env.sim.check()  # an overflow here would be undone by load_state, and the time meaningless
-    solver = solver_load(env.sim)  # what in these states the physics pays for (host reads)
     # and the bare mjw.step from the same states: the issue's physics limit, on these states
     env.sim.load_state(snapshot)
     bare = bare_step(env.sim, use_graph=True)
     bare()
-    _sync(dev)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        bare()
-    _sync(dev)
-    own_bare_s = time.perf_counter() - t0
+    env.sim.load_state(snapshot)
+    own_bare_s = timed(env.sim, bare, steps)
     env.sim.check()
+    env.sim.load_state(snapshot)
+    solver = solver_load(env.sim)  # what these states cost the solver (host reads)
     env.sim.load_state(snapshot)
 
     if cuda_graph:  # one replay: no stages inside to time or count

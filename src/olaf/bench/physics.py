@@ -30,7 +30,7 @@ CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
 
 
-def _timed(sim, fn, steps: int) -> float:
+def timed(sim, fn, steps: int) -> float:
     sim._sync()
     t0 = time.perf_counter()
     for _ in range(steps):
@@ -74,12 +74,12 @@ def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, u
     bare = bare_step(sim, use_graph)
     for _ in range(warmup):
         bare()
-    bare_s = _timed(sim, bare, steps)
+    bare_s = timed(sim, bare, steps)
 
     sim.load_state(start)
     for _ in range(warmup):
         sim.step()
-    full_s = _timed(sim, sim.step, steps)
+    full_s = timed(sim, sim.step, steps)
     sim.check()  # raises if the run overflowed a buffer: the numbers would be meaningless
     solver = solver_load(sim)  # the contacts and solver iterations the full step paid for
     from olaf.reference import bench_generator

@@ -204,3 +204,12 @@ def test_stale_inverse_weights_barely_change_a_standing_trajectory(robot):
     assert np.max(np.abs(w_exact - w_stale) / (np.abs(w_exact) + 1e-9)) > 0.1  # really stale
     assert np.abs(exact[:, :3] - stale[:, :3]).max() < 1e-3
     assert np.degrees(np.abs(exact[:, 7:] - stale[:, 7:]).max()) < 0.1
+
+
+def test_the_solver_limits_are_a_config_override_that_leaves_the_shared_model_alone():
+    cfg = load_task("olaf_walk", ["sim.solver_iterations=4", "sim.solver_ls_iterations=8"])
+    env = OlafEnv(cfg, num_envs=1, device="cpu")
+    assert (env.sim.model.opt.iterations, env.sim.model.opt.ls_iterations) == (4, 8)
+    assert env.robot.model.opt.iterations == 10  # the MJCF's, for every other simulator
+    with pytest.raises(ConfigError, match="solver_iterations=0"):
+        OlafEnv(load_task("olaf_walk", ["sim.solver_iterations=0"]), num_envs=1, device="cpu")

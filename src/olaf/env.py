@@ -182,6 +182,12 @@ class OlafEnv:
         self.num_envs = int(num_envs)
         torch.manual_seed(cfg.sim.seed)
 
+        for key in ("solver_iterations", "solver_ls_iterations"):
+            value = getattr(cfg.sim, key)
+            if value is not None and value < 1:
+                from olaf.config import ConfigError
+
+                raise ConfigError(f"sim.{key}={value}: expected at least 1 (null: the model's)")
         self.sim = Simulator(
             self.robot,
             self.num_envs,
@@ -190,6 +196,8 @@ class OlafEnv:
             njmax=cfg.sim.njmax,
             decimation=cfg.sim.decimation,
             check_every=health_check_every,
+            solver_iterations=cfg.sim.solver_iterations,
+            solver_ls_iterations=cfg.sim.solver_ls_iterations,
         )
         self.device = self.sim.torch_device
         self.terrain.sample_offsets(self.device)  # made before the step: no host copy in it

@@ -127,6 +127,12 @@ class SimCfg:
     # finishes twice between two draws starts twice from the same state). 0: every step.
     # Randomization and start temperatures are drawn at every reset either way.
     reset_pool_every: int = 0
+    # The constraint solver's limits (None: the MJCF's, iterations 10 and ls_iterations 20).
+    # MuJoCo-Warp iterates until the slowest world of the batch converges, so these bound what
+    # the worst world costs every world; lower them only with the accuracy check of
+    # docs/performance.md ("Solver settings").
+    solver_iterations: int | None = None
+    solver_ls_iterations: int | None = None
 
 
 @dataclass

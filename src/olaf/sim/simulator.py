@@ -161,6 +161,8 @@ class Simulator:
             inside ``step``, the caller runs ``check`` (training: once per PPO iteration).
         inertia_constants: recompute constraint inverse weights after inertia changes.
         init_key: keyframe the worlds start in.
+        solver_iterations, solver_ls_iterations: the constraint solver's limits (None: the
+            model's).
     """
 
     def __init__(
@@ -179,6 +181,8 @@ class Simulator:
         check_every: int = 50,
         inertia_constants: bool = True,
         init_key: str = "stand",
+        solver_iterations: int | None = None,
+        solver_ls_iterations: int | None = None,
     ):
         self.robot = robot
         self.num_worlds = int(num_worlds)
@@ -204,6 +208,14 @@ class Simulator:
         mjm = copy.copy(robot.model)
         self.backbone = ActuatorIndex.from_robot(robot)
         mjm.actuator_ctrllimited[self.backbone.ctrl_adr] = 0
+        for name, value in (
+            ("iterations", solver_iterations),
+            ("ls_iterations", solver_ls_iterations),
+        ):
+            if value is not None:
+                if int(value) < 1:
+                    raise ValueError(f"solver {name}={value}: expected at least 1")
+                setattr(mjm.opt, name, int(value))
         self.mj_model = mjm
         # Initial data without contacts or constraints (kinematics only): buffer sizes are checked
         # where they matter, in the step (see check), not against one keyframe's contacts.

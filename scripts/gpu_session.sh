@@ -6,6 +6,7 @@
 #   bash scripts/gpu_session.sh physics                    # physics table only (issue 3's floor)
 #   bash scripts/gpu_session.sh graph                      # the recorded step: check, env at 8192
 #   bash scripts/gpu_session.sh sizes                      # env and PPO at 1024, 4096 (, 8192)
+#   bash scripts/gpu_session.sh solver                     # env at 8192, solver limits lowered
 #   bash scripts/gpu_session.sh bench-train [args ...]     # PPO iterations, reference generator
 #   bash scripts/gpu_session.sh train "TASK[,key=value...] ..." SECONDS [key=value ...]  # stop at SECONDS
 #   RESUME=1 bash scripts/gpu_session.sh train ...   # continue the carried runs/<task>/<run>/
@@ -87,6 +88,17 @@ case "${1:-}" in
       $graph_override --worlds 1024 4096 8192 \
       --iterations 5 2>&1 | grep -v "^\[olaf_" | tail -12  # eager PPO rows: bench-train
     ;;
+  solver)
+    # the walking step at 8192 (zero actions, eager) with the solver's limits lowered: what the
+    # worst world costs (docs/performance.md, "Solver settings"; the accuracy check is on the CPU)
+    for v in 10,20 5,10 3,6; do
+      it=${v%,*}; ls=${v#*,}
+      timeout 120 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
+        --tasks olaf_walk --compile off --cuda-graph off --actions zero --no-sync-check \
+        sim.solver_iterations=$it sim.solver_ls_iterations=$ls \
+        --json "$OUT/env_cuda_solver_${it}_${ls}.json" 2>&1 | grep "^| olaf_walk" | head -1
+    done
+    ;;
   physics)
     # the least a short device call can bring back: the physics table at 1024, 4096, 8192
     timeout 240 python3 -m olaf.bench.physics --device cuda:0 --steps 200 \
@@ -152,5 +164,5 @@ PY
       else echo "$label: no checkpoint was saved"; fi
     done
     ;;
-  *) echo "usage: $0 bench | bench-compiled | bench-floors | graph | sizes | physics | bench-train | train \"TASK[,key=value...] ...\" SECONDS [overrides]"; exit 2 ;;
+  *) echo "usage: $0 bench | bench-compiled | bench-floors | graph | sizes | solver | physics | bench-train | train \"TASK[,key=value...] ...\" SECONDS [overrides]"; exit 2 ;;
 esac

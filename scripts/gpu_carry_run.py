@@ -22,6 +22,8 @@ from pathlib import Path
 
 import torch
 
+from olaf.rl.checkpoint import without_optimizer_moments
+
 ROOT = Path(__file__).resolve().parent.parent
 KEEP = ("config.yaml", "train.log", "git")  # and the TensorBoard files: the curve continues
 
@@ -31,14 +33,6 @@ def newest_checkpoint(run: Path) -> Path:
     if not found:
         raise FileNotFoundError(f"{run}: no model_<n>.pt to carry")
     return found[-1]
-
-
-def without_moments(checkpoint: dict) -> dict:
-    """The checkpoint with the optimizer's per-parameter state dropped, its settings kept."""
-    opt = checkpoint.get("optimizer_state_dict")
-    if opt is None:
-        raise ValueError("not a training checkpoint (no optimizer state): nothing to resume")
-    return {**checkpoint, "optimizer_state_dict": {**opt, "state": {}}}
 
 
 def pack(run: Path, dest_root: Path) -> Path:
@@ -55,7 +49,7 @@ def pack(run: Path, dest_root: Path) -> Path:
             (shutil.copytree if item.is_dir() else shutil.copy2)(item, dest / item.name)
     ckpt = newest_checkpoint(run)
     data = torch.load(ckpt, map_location="cpu", weights_only=False)
-    torch.save(without_moments(data), dest / ckpt.name)
+    torch.save(without_optimizer_moments(data), dest / ckpt.name)
     return dest
 
 

@@ -146,6 +146,20 @@ def test_ctrl_c_saves_and_resume_continues_iteration_optimizer_normalizer(tmp_pa
     )
     assert again.returncode == 0 and "nothing to do" in again.stdout
 
+    # Without Adam's moments (a run carried small, scripts/gpu_carry_run.py) it still resumes:
+    # the moments start afresh, the learning rate goes on from where it was.
+    from olaf.rl.checkpoint import without_optimizer_moments
+
+    slim_dir = tmp_path / "slim" / run_dir.name
+    slim_dir.mkdir(parents=True)
+    (slim_dir / "config.yaml").write_text((run_dir / "config.yaml").read_text())
+    torch.save(without_optimizer_moments(after), slim_dir / f"model_{n + 1}.pt")
+    out = run("train.py", f"resume={slim_dir}", f"runner.max_iterations={n + 2}")
+    assert out.returncode == 0, out.stderr[-3000:]
+    slim = load(slim_dir / f"model_{n + 2}.pt")
+    assert steps(slim) == 5 * 4 and slim["iter"] == n + 1
+    assert int(slim["actor_state_dict"][key]) == int(after["actor_state_dict"][key]) + 4 * 24
+
 
 def free_port() -> int:
     with socket.socket() as s:

@@ -156,6 +156,18 @@ def load_checkpoint(path: str | Path, map_location="cpu") -> tuple[Path, dict]:
     return ckpt, data
 
 
+def without_optimizer_moments(data: dict) -> dict:
+    """A training checkpoint without the optimizer's per-parameter state (Adam's two running
+    averages: two thirds of the file), its settings (the learning rate the adaptive schedule
+    reached) kept. It still resumes: Adam re-estimates the moments from the next update on,
+    as at the start of a run. For carrying runs where bytes are scarce
+    (scripts/gpu_carry_run.py)."""
+    opt = data.get("optimizer_state_dict")
+    if opt is None:
+        raise ValueError("not a training checkpoint (no optimizer state): nothing to resume")
+    return {**data, "optimizer_state_dict": {**opt, "state": {}}}
+
+
 def check_compatible(ckpt: Path, data: dict, task: str, layout: dict, num_actions: int) -> None:
     """The checkpoint must come from the same task and observation/action layout."""
     infos = data["infos"]

@@ -69,6 +69,11 @@ case "${1:-}" in
     timeout 150 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
       --tasks $tasks --compile off --cuda-graph $graph --actions zero sim.reset_pool_every=24 \
       --json "$OUT/env_cuda_graph_pool_zero.json" 2>&1 | grep -v "^\[bench" | tail -12
+    # compiled managers and the pool together: the fewest kernels the eager (unrecorded) step
+    # has, since at 8192 worlds the many small ones cost GPU time, not only host launches
+    timeout 200 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
+      --tasks $tasks --compile on --cuda-graph off --actions zero sim.reset_pool_every=24 \
+      --json "$OUT/env_cuda_compiled_pool_zero.json" 2>&1 | grep -v "^\[bench" | tail -12
     [ "${QUICK:-}" = 2 ] && exit 0  # QUICK=2: the check and the env step only
     timeout 160 python3 -m olaf.bench.train --device cuda:0 --json "$OUT/train_cuda_graph.json" \
       $graph_override --worlds 8192 --tasks $tasks 2>&1 | grep -v "^\[olaf_" | tail -10

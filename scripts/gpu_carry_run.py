@@ -22,17 +22,10 @@ from pathlib import Path
 
 import torch
 
-from olaf.rl.checkpoint import without_optimizer_moments
+from olaf.rl.checkpoint import newest_checkpoint, without_optimizer_moments
 
 ROOT = Path(__file__).resolve().parent.parent
 KEEP = ("config.yaml", "train.log", "git")  # and the TensorBoard files: the curve continues
-
-
-def newest_checkpoint(run: Path) -> Path:
-    found = sorted(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
-    if not found:
-        raise FileNotFoundError(f"{run}: no model_<n>.pt to carry")
-    return found[-1]
 
 
 def pack(run: Path, dest_root: Path) -> Path:
@@ -48,6 +41,8 @@ def pack(run: Path, dest_root: Path) -> Path:
         if item.name in KEEP or item.name.startswith("events.out.tfevents"):
             (shutil.copytree if item.is_dir() else shutil.copy2)(item, dest / item.name)
     ckpt = newest_checkpoint(run)
+    if ckpt is None:
+        raise FileNotFoundError(f"{run}: no model_<n>.pt to carry")
     data = torch.load(ckpt, map_location="cpu", weights_only=False)
     torch.save(without_optimizer_moments(data), dest / ckpt.name)
     return dest

@@ -134,9 +134,9 @@ PY
     run_of() {
       ls -d runs/"$1"/*/ 2>/dev/null | grep -E "/[0-9-]{10}_[0-9-]{8}${2:+_$2}/\$" | sort | tail -1
     }
-    # runs packed by scripts/gpu_carry_run.py (carried as .carry/): into runs/, never over a
-    # file the host already has (a newer checkpoint from an earlier call on this host)
-    # (file by file: a carried checkpoint joins a run the host has; resume takes the newest)
+    # runs packed by scripts/gpu_carry_run.py (carried as .carry/): into runs/ file by file,
+    # never over one the host already has; a carried checkpoint joins a run the host continued
+    # in an earlier call, and resume takes the newest
     if [ -d .carry/runs ]; then
       mkdir -p runs && cp -rn .carry/runs/. runs/ 2>/dev/null; echo "train: carried runs unpacked"
     fi

@@ -54,12 +54,15 @@ def physics_table(data: dict) -> str:
     return _table(head + SOLVER_HEAD, rows)
 
 
-def _own(r: dict, full: str, bare: str, fmt: str) -> str:
+def _own(r: dict, full: str, bare: str, fmt) -> str:
     """'full / bare' of a row's own-state physics numbers (bare: rows measured since it was)."""
     if full not in r:
         return "-"
-    cell = fmt.format(r[full]).replace("%", " %")
-    return cell + (" / " + fmt.format(r[bare]).replace("%", " %") if bare in r else "")
+    return fmt(r[full]) + (f" / {fmt(r[bare])}" if bare in r else "")
+
+
+def _ms(x: float) -> str:
+    return f"{x:.2f}"
 
 
 SOLVER_HEAD = ["contacts / world", "solver its: mean / worst world"]
@@ -85,8 +88,8 @@ def env_table(data: dict) -> str:
             f"{r['env_steps_per_s']:,.0f}",
             f"{r['env_ms_per_step']:.2f}",
             _pct(r["env_over_physics_limit"]),
-            _own(r, "sim_ms_on_env_states", "bare_ms_on_env_states", "{:.2f}"),
-            _own(r, "env_over_own_physics", "env_over_own_bare_physics", "{:.1%}"),
+            _own(r, "sim_ms_on_env_states", "bare_ms_on_env_states", _ms),
+            _own(r, "env_over_own_physics", "env_over_own_bare_physics", _pct),
             *_solver_cells(r.get("solver")),
             r.get("host_syncs_in_env_step") or "not checked",
         ]

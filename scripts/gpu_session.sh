@@ -71,7 +71,8 @@ case "${1:-}" in
       --json "$OUT/env_cuda_graph_pool_zero.json" 2>&1 | grep -v "^\[bench" | tail -12
     # compiled managers and the pool together: the fewest kernels the eager (unrecorded) step
     # has, since at 8192 worlds the many small ones cost GPU time, not only host launches
-    timeout 200 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
+    # (only where the step cannot be recorded: a recorded step launches no kernel from the host)
+    [ "$graph" = off ] && timeout 200 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
       --tasks $tasks --compile on --cuda-graph off --actions zero sim.reset_pool_every=24 \
       --json "$OUT/env_cuda_compiled_pool_zero.json" 2>&1 | grep -v "^\[bench" | tail -12
     [ "${QUICK:-}" = 2 ] && exit 0  # QUICK=2: the check and the env step only
@@ -94,12 +95,14 @@ case "${1:-}" in
       --iterations 5 2>&1 | grep -v "^\[olaf_" | tail -12  # eager PPO rows: bench-train
     ;;
   solver)
-    # the walking step at 8192 (zero actions, eager) with the solver's limits lowered: what the
-    # worst world costs (docs/performance.md, "Solver settings"; the accuracy check is on the CPU)
+    # the walking step at 8192 (zero actions; recorded if the graph check passes on this host,
+    # else eager) with the solver's limits lowered: what the worst world costs
+    # (docs/performance.md, "Solver settings"; the accuracy check is on the CPU)
+    graph_check
     for v in 10,20 5,10 3,6; do
       it=${v%,*}; ls=${v#*,}
       timeout 120 python3 -m olaf.bench.env --device cuda:0 --worlds 8192 --steps 100 \
-        --tasks olaf_walk --compile off --cuda-graph off --actions zero --no-sync-check \
+        --tasks olaf_walk --compile off --cuda-graph $graph --actions zero --no-sync-check \
         sim.solver_iterations=$it sim.solver_ls_iterations=$ls \
         --json "$OUT/env_cuda_solver_${it}_${ls}.json" 2>&1 | grep "^| olaf_walk" | head -1
     done

@@ -51,7 +51,12 @@ def assign(dst: torch.Tensor, sel: torch.Tensor, value, cols: torch.Tensor | Non
             dst[sel[:, None], cols[None, :]] = value
         return
     if cols is None:
-        dst.copy_(torch.where(_rows(sel, dst.ndim), value, dst))
+        if isinstance(value, torch.Tensor) and value.dtype == dst.dtype:
+            # written in place: one kernel per assignment, not a where and a copy (the by-mask
+            # reset assigns every field of every world each step)
+            torch.where(_rows(sel, dst.ndim), value, dst, out=dst)
+        else:  # a Python number or another dtype: copy_ casts
+            dst.copy_(torch.where(_rows(sel, dst.ndim), value, dst))
     else:
         cur = dst[:, cols]
         dst[:, cols] = torch.where(_rows(sel, cur.ndim), value, cur)

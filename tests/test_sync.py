@@ -73,6 +73,31 @@ def test_the_guard_allows_what_does_not_sync():
     assert y.tolist() == [1.0, 0.0, -2.0, -3.0]
 
 
+@pytest.mark.parametrize(
+    "value",
+    [7, 7.5, True, torch.full((4, 2), 7.5), torch.full((4, 2), 7.5, dtype=torch.float64)],
+    ids=["int", "float", "bool", "tensor", "other dtype"],
+)
+def test_a_mask_assignment_changes_only_the_masked_rows_in_place(value):
+    """A number, a tensor of the destination's dtype and one of another dtype (cast) alike."""
+    dst = torch.zeros(4, 2)
+    buffer = dst.data_ptr()
+    mask = torch.tensor([True, False, True, False])
+    expect = dst.clone()
+    expect[mask] = torch.as_tensor(value, dtype=dst.dtype).expand(4, 2)[mask]
+    with no_host_sync():
+        W.assign(dst, mask, value)
+    assert dst.data_ptr() == buffer  # a recorded step reads it where it is
+    assert torch.equal(dst, expect)
+
+
+def test_uniform_draws_stay_within_the_config_bounds():
+    x = W.uniform((2000, 3), (-0.5, 2.0), "cpu")
+    assert x.shape == (2000, 3) and x.min() >= -0.5 and x.max() < 2.0
+    assert abs(x.mean().item() - 0.75) < 0.05  # uniform: mean at the middle
+    assert torch.equal(W.uniform(5, (1.5, 1.5), "cpu"), torch.full((5,), 1.5))
+
+
 # ---------------------------------------------------------------------------------------------
 # The step.
 

@@ -515,7 +515,7 @@ class OlafEnv:
         dev = self.device
         command, hold = self.commands.draw(n)
         phase = torch.rand(n, device=dev) if self.kind == "walk" else torch.zeros(n, device=dev)
-        yaw = (2 * torch.rand(n, device=dev) - 1) * torch.pi
+        yaw = W.uniform(n, (-torch.pi, torch.pi), dev)
         frame = torch.stack((torch.zeros_like(yaw),) * 2 + (yaw,), 1)
         ref = self.reference(frame, command, phase)
         qpos, qvel = self._perturb_start(*self.reference_to_state(ref, frame))
@@ -588,7 +588,7 @@ class OlafEnv:
         c, n = self.cfg.reset, qpos.shape[0]
 
         def noise(k, amplitude):
-            return amplitude * (2 * torch.rand(n, k, device=self.device) - 1)
+            return W.uniform((n, k), (-amplitude, amplitude), self.device)
 
         qpos = qpos.clone()
         qvel = qvel.clone()

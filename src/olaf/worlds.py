@@ -51,15 +51,26 @@ def assign(dst: torch.Tensor, sel: torch.Tensor, value, cols: torch.Tensor | Non
             dst[sel[:, None], cols[None, :]] = value
         return
     if cols is None:
-        if isinstance(value, torch.Tensor) and value.dtype == dst.dtype:
-            # written in place: one kernel per assignment, not a where and a copy (the by-mask
-            # reset assigns every field of every world each step)
+        # written in place: one kernel per assignment, not a where and a copy (the by-mask
+        # reset assigns every field of every world each step)
+        if isinstance(value, bool | int | float):
+            dst.masked_fill_(_rows(sel, dst.ndim), value)
+        elif isinstance(value, torch.Tensor) and value.dtype == dst.dtype:
             torch.where(_rows(sel, dst.ndim), value, dst, out=dst)
-        else:  # a Python number or another dtype: copy_ casts
+        else:  # another dtype: copy_ casts
             dst.copy_(torch.where(_rows(sel, dst.ndim), value, dst))
     else:
         cur = dst[:, cols]
         dst[:, cols] = torch.where(_rows(sel, cur.ndim), value, cur)
+
+
+def uniform(n_or_shape, bounds, device) -> torch.Tensor:
+    """Uniform samples in [low, high) for config bounds (Python numbers): one kernel, not the
+    three of low + (high - low) * rand (the by-mask reset draws its events and commands for
+    every world, every step)."""
+    lo, hi = bounds
+    shape = (n_or_shape,) if isinstance(n_or_shape, int) else tuple(n_or_shape)
+    return torch.empty(shape, device=device).uniform_(float(lo), float(hi))
 
 
 def as_selection(worlds, num_worlds: int, device) -> torch.Tensor:

@@ -53,8 +53,7 @@ class CommandManager:
         if self.kind == "walk" and self.cfg.zero_probability > 0:
             still = torch.rand(n, device=self.device) < self.cfg.zero_probability
             g[:, VELOCITY] = torch.where(still[:, None], 0.0, g[:, VELOCITY])
-        lo, hi = self.cfg.resample_s
-        return g, lo + (hi - lo) * torch.rand(n, device=self.device)
+        return g, W.uniform(n, self.cfg.resample_s, self.device)
 
     def sample(self, env_ids: torch.Tensor) -> None:
         """Fresh commands for a selection of worlds (indices or a bool mask, ``olaf.worlds``)."""

@@ -21,8 +21,7 @@ class EventManager:
         self._time_left = [self._draw(n, term[3]) for term in self._terms["interval"]]
 
     def _draw(self, n: int, interval) -> torch.Tensor:
-        lo, hi = interval
-        return lo + (hi - lo) * torch.rand(n, device=self.env.device)
+        return W.uniform(n, interval, self.env.device)
 
     def apply(self, mode: str, env_ids: torch.Tensor) -> None:
         """Run the startup or reset events for a selection of worlds (indices or a bool mask,

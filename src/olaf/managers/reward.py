@@ -41,8 +41,8 @@ class RewardManager:
     def compute(self, valid: torch.Tensor | None = None) -> torch.Tensor:
         """Weighted sum per world; worlds not ``valid`` (diverged physics) get 0, not NaN."""
         env = self.env
-        for i, (fn, params) in enumerate(self._terms):
-            self.last_terms[:, i] = fn(env, **params)
+        # one stacking kernel into the kept buffer, not a column copy per term
+        torch.stack([fn(env, **params) for fn, params in self._terms], dim=1, out=self.last_terms)
         if valid is not None:
             self.last_terms.copy_(torch.where(valid[:, None], self.last_terms, 0.0))
         weighted = self.last_terms * self._weights

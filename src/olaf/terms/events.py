@@ -17,18 +17,12 @@ import torch
 from olaf import worlds as W
 
 
-def _uniform(n_or_shape, bounds, device) -> torch.Tensor:
-    lo, hi = bounds
-    shape = (n_or_shape,) if isinstance(n_or_shape, int) else tuple(n_or_shape)
-    return lo + (hi - lo) * torch.rand(shape, device=device)
-
-
 def randomize_friction(env, env_ids, friction=(0.4, 1.2)) -> None:
     """Sliding friction of the floor and the foot spheres (MuJoCo takes the larger of a pair's,
     so setting both makes mu the contact's)."""
     sim, geoms = env.sim, env.friction_geom_ids
     n = W.count(env_ids)
-    mu = _uniform(n, friction, env.device)
+    mu = W.uniform(n, friction, env.device)
     values = sim.field_default("geom_friction")[geoms].expand(n, -1, -1).clone()
     values[..., 0] = mu[:, None]
     sim.set_field("geom_friction", env_ids, values, element_ids=geoms, update_constants=False)
@@ -42,11 +36,11 @@ def randomize_masses(
     sim, n, dev = env.sim, W.count(env_ids), env.device
     torso, head = env.robot.body_id("torso"), env.robot.body_id("head")
     mass0 = sim.field_default("body_mass")
-    d_torso = _uniform(n, torso_added_kg, dev)
-    s_head = _uniform(n, head_scale, dev)
+    d_torso = W.uniform(n, torso_added_kg, dev)
+    s_head = W.uniform(n, head_scale, dev)
     masses = torch.stack((mass0[torso] + d_torso, mass0[head] * s_head), dim=1)
     sim.set_field("body_mass", env_ids, masses, element_ids=[torso, head], update_constants=False)
-    shift = _uniform((n, 3), (-torso_com_shift_m, torso_com_shift_m), dev)
+    shift = W.uniform((n, 3), (-torso_com_shift_m, torso_com_shift_m), dev)
     ipos = sim.field_default("body_ipos")[torso] + shift
     sim.set_field(
         "body_ipos", env_ids, ipos[:, None, :], element_ids=[torso], update_constants=False
@@ -71,7 +65,7 @@ def randomize_actuators(
     nj = env.num_actions
     scales = {}
     for name, bounds in (("kp", kp), ("kd", kd), ("tau_max", tau_max)):
-        scales[name] = _uniform((n, nj), bounds, dev)
+        scales[name] = W.uniform((n, nj), bounds, dev)
         sim.set_field(name, env_ids, sim.field_default(name) * scales[name])
     dofs = env.backbone_dof_ids
     for field, bounds in (
@@ -79,7 +73,7 @@ def randomize_actuators(
         ("dof_damping", damping),
         ("dof_frictionloss", frictionloss),
     ):
-        s = _uniform((n, nj), bounds, dev)
+        s = W.uniform((n, nj), bounds, dev)
         values = sim.field_default(field)[dofs] * s
         sim.set_field(field, env_ids, values, element_ids=dofs, update_constants=False)
     W.assign(
@@ -96,8 +90,8 @@ def randomize_thermal(
     sim, n, dev = env.sim, W.count(env_ids), env.device
     nj = env.num_actions
     for name, bounds in (("thermal_alpha", alpha), ("thermal_beta", beta)):
-        sim.set_field(name, env_ids, sim.field_default(name) * _uniform((n, nj), bounds, dev))
-    offset = _uniform((n, 1), T_ambient_offset, dev)
+        sim.set_field(name, env_ids, sim.field_default(name) * W.uniform((n, nj), bounds, dev))
+    offset = W.uniform((n, 1), T_ambient_offset, dev)
     sim.set_field("thermal_T_ambient", env_ids, sim.field_default("thermal_T_ambient") + offset)
 
 
@@ -105,21 +99,21 @@ def initial_temperatures(env, env_ids, neck=(45.0, 88.0), legs=(35.0, 60.0)) -> 
     """Start temperatures: the neck spans (and exceeds) the clip range so the policy learns to
     act hot; the legs start warm."""
     n, dev = W.count(env_ids), env.device
-    t = _uniform((n, env.num_actions), legs, dev)
-    t[:, env.index.neck] = _uniform((n, len(env.index.neck)), neck, dev)
+    t = W.uniform((n, env.num_actions), legs, dev)
+    t[:, env.index.neck] = W.uniform((n, len(env.index.neck)), neck, dev)
     W.assign(env.sim.views.temperature, env_ids, t)
 
 
 def push_torso(env, env_ids, force_N=(90.0, 150.0), torque_Nm=(0.0, 15.0), duration_s=0.1) -> None:
     """A large horizontal shove on the torso for a short time (BDX: 90-150 N, 0-15 N m, 0.1 s)."""
     n, dev = W.count(env_ids), env.device
-    heading = _uniform(n, (-torch.pi, torch.pi), dev)
-    mag = _uniform(n, force_N, dev)
+    heading = W.uniform(n, (-torch.pi, torch.pi), dev)
+    mag = W.uniform(n, force_N, dev)
     force = torch.stack(
         (mag * torch.cos(heading), mag * torch.sin(heading), torch.zeros_like(mag)), 1
     )
     axis = torch.nn.functional.normalize(torch.randn(n, 3, device=dev), dim=1)
-    torque = axis * _uniform((n, 1), torque_Nm, dev)
+    torque = axis * W.uniform((n, 1), torque_Nm, dev)
     W.assign(env.wrenches.push, env_ids, torch.cat((force, torque), dim=1))
     W.assign(env.wrenches.push_time_left, env_ids, duration_s)
 
@@ -128,6 +122,6 @@ def disturbance_forces(env, env_ids, force_N=5.0, torque_Nm=0.25) -> None:
     """Small persistent forces on the torso, head and feet: the costume and skirt pulling."""
     n, dev = W.count(env_ids), env.device
     nb = len(env.wrenches.disturbance_bodies)
-    f = _uniform((n, nb, 3), (-force_N, force_N), dev)
-    t = _uniform((n, nb, 3), (-torque_Nm, torque_Nm), dev)
+    f = W.uniform((n, nb, 3), (-force_N, force_N), dev)
+    t = W.uniform((n, nb, 3), (-torque_Nm, torque_Nm), dev)
     W.assign(env.wrenches.disturbance, env_ids, torch.cat((f, t), dim=2))

@@ -96,6 +96,8 @@ def test_uniform_draws_stay_within_the_config_bounds():
     assert x.shape == (2000, 3) and x.min() >= -0.5 and x.max() < 2.0
     assert abs(x.mean().item() - 0.75) < 0.05  # uniform: mean at the middle
     assert torch.equal(W.uniform(5, (1.5, 1.5), "cpu"), torch.full((5,), 1.5))
+    y = W.uniform(2000, (0.3, -0.3), "cpu")  # either order: a noise amplitude may be negative
+    assert y.min() >= -0.3 and y.max() <= 0.3 and y.min() < -0.2 and y.max() > 0.2
 
 
 # ---------------------------------------------------------------------------------------------

@@ -68,9 +68,10 @@ def uniform(n_or_shape, bounds, device) -> torch.Tensor:
     """Uniform samples in [low, high) for config bounds (Python numbers): one kernel, not the
     three of low + (high - low) * rand (the by-mask reset draws its events and commands for
     every world, every step)."""
-    lo, hi = bounds
+    # either order, as low + (high - low) * rand allowed (a noise amplitude may be negative)
+    lo, hi = sorted((float(bounds[0]), float(bounds[1])))
     shape = (n_or_shape,) if isinstance(n_or_shape, int) else tuple(n_or_shape)
-    return torch.empty(shape, device=device).uniform_(float(lo), float(hi))
+    return torch.empty(shape, device=device).uniform_(lo, hi)
 
 
 def as_selection(worlds, num_worlds: int, device) -> torch.Tensor:

@@ -42,7 +42,9 @@ class RewardManager:
         """Weighted sum per world; worlds not ``valid`` (diverged physics) get 0, not NaN."""
         env = self.env
         # one stacking kernel into the kept buffer, not a column copy per term
-        torch.stack([fn(env, **params) for fn, params in self._terms], dim=1, out=self.last_terms)
+        if self._terms:  # (every weight 0 leaves none)
+            terms = [fn(env, **params) for fn, params in self._terms]
+            torch.stack(terms, dim=1, out=self.last_terms)
         if valid is not None:
             self.last_terms.copy_(torch.where(valid[:, None], self.last_terms, 0.0))
         weighted = self.last_terms * self._weights

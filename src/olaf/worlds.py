@@ -11,7 +11,8 @@ Everything that resets or randomizes "some worlds" (event terms, ``CommandManage
 The mask form never asks the device how many worlds are selected, so ``OlafEnv.step`` resets
 its finished worlds without a host synchronisation; the index form is what scripts, tests and
 evaluation pass. ``count`` is the number of rows the values must have in either case: it is
-shape-based (``len(ids)`` or the number of worlds), never a device read.
+shape-based (``len(ids)`` or the number of worlds), never a device read. ``uniform`` draws the
+per-world values those writes take (one kernel each: the by-mask reset draws for every world).
 """
 
 from __future__ import annotations

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import torch
 
+from olaf import worlds as W
 from olaf.managers.base import resolve_term
 from olaf.terms import observations as obs_terms
 
@@ -34,7 +35,7 @@ class ObservationManager:
         if x.ndim == 1:
             x = x[:, None]
         if noise > 0.0:
-            x = x + (2.0 * torch.rand_like(x) - 1.0) * noise
+            x = x + W.uniform(x.shape, (-noise, noise), x.device)
         x = x * scale
         if clip is not None:
             x = x.clamp(-clip, clip)

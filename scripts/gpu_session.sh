@@ -4,6 +4,7 @@
 #   bash scripts/gpu_session.sh bench-compiled             # env step with sim.compile
 #   bash scripts/gpu_session.sh bench-floors               # physics, env at 8192 only (short)
 #   bash scripts/gpu_session.sh physics                    # physics table only (issue 3's floor)
+#   bash scripts/gpu_session.sh check                      # the recorded step's check only (on/off)
 #   bash scripts/gpu_session.sh graph                      # the recorded step: check, env at 8192
 #   bash scripts/gpu_session.sh sizes                      # env and PPO at 1024, 4096 (, 8192)
 #   bash scripts/gpu_session.sh solver                     # env at 8192, solver limits lowered
@@ -30,6 +31,10 @@ graph_check() {
   graph_override=sim.cuda_graph=$([ "$graph" = on ] && echo true || echo false)
 }
 case "${1:-}" in
+  check)
+    # the verdict alone (about a minute): the next stages on this host reuse it
+    graph_check; echo "graph check: $graph"
+    ;;
   bench)
     # each stage is bounded so that one device call (600 s at most, ~15 s of it setup) returns
     # what finished; eager rows only (bench-compiled adds the sim.compile ones: each recompiles)
@@ -172,5 +177,5 @@ PY
       else echo "$label: no checkpoint was saved"; fi
     done
     ;;
-  *) echo "usage: $0 bench | bench-compiled | bench-floors | graph | sizes | solver | physics | bench-train | train \"TASK[,key=value...] ...\" SECONDS [overrides]"; exit 2 ;;
+  *) echo "usage: $0 check | bench | bench-compiled | bench-floors | graph | sizes | solver | physics | bench-train | train \"TASK[,key=value...] ...\" SECONDS [overrides]"; exit 2 ;;
 esac

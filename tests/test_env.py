@@ -213,3 +213,37 @@ def test_the_solver_limits_are_a_config_override_that_leaves_the_shared_model_al
     assert env.robot.model.opt.iterations == 10  # the MJCF's, for every other simulator
     with pytest.raises(ConfigError, match="solver_iterations=0"):
         OlafEnv(load_task("olaf_walk", ["sim.solver_iterations=0"]), num_envs=1, device="cpu")
+
+
+def test_policy_observation_is_the_critics_plus_bounded_noise_then_scaled_and_clipped():
+    """Each term: value + U(-noise, noise) (the actor's group only), times its scale, clipped:
+    the actor's columns lie within noise x scale of the noiseless critic's, exactly on them
+    where a term has no noise, and a clipped term stays within its bound."""
+    cfg = load_task("olaf_walk", ["observations.critic.terms.joint_velocity.clip=0.05"])
+    env = OlafEnv(cfg, num_envs=NUM, device="cpu")
+    torch.manual_seed(0)
+    for _ in range(5):
+        env.step(0.3 * torch.randn(NUM, env.num_actions))
+
+    def columns(group):
+        out, start = {}, 0
+        for name, n in env.observations.layout[group]:
+            out[name] = env.obs[group][:, start : start + n]
+            start += n
+        return out
+
+    actor, critic = columns("policy"), columns("critic")
+    terms = cfg.observations["policy"].terms
+    for name, x in actor.items():
+        t = terms[name]
+        if name == "joint_velocity":  # the critic's is clipped in this test
+            scaled = env.state.qd * t.scale
+            assert (x - scaled).abs().max() <= t.noise * t.scale + 1e-6
+            assert 0 < (x - scaled).abs().max()
+            continue
+        diff = (x - critic[name]).abs().max()
+        assert diff <= t.noise * t.scale + 1e-6, name
+        if t.noise == 0.0:
+            assert diff == 0.0, name
+    assert critic["joint_velocity"].abs().max() <= 0.05
+    assert critic["joint_velocity"].abs().max() == 0.05  # random actions swing past 0.5 rad/s

@@ -13,23 +13,38 @@ def wrap_angle(a: torch.Tensor) -> torch.Tensor:
     return torch.remainder(a + math.pi, 2 * math.pi) - math.pi
 
 
+def _constant(values: tuple, like: torch.Tensor, dtype=None) -> torch.Tensor:
+    """A small constant on ``like``'s device (in its dtype unless given), made once per values,
+    device and dtype: made per call it would be a copy from the host every call, which a CUDA
+    graph cannot record."""
+    key = (values, like.device, dtype or like.dtype)
+    t = _CONSTANTS.get(key)
+    if t is None:
+        t = _CONSTANTS[key] = torch.tensor(values, device=like.device, dtype=key[2])
+    return t
+
+
+_CONSTANTS: dict = {}
+
+# quat_mul(a, b) = L(a) b, with L(a) the 4x4 matrix of left multiplication by a: each entry is
+# one of a's components, signed. Row-major, which component of a and which sign:
+_LEFT_COMPONENT = (0, 1, 2, 3, 1, 0, 3, 2, 2, 3, 0, 1, 3, 2, 1, 0)
+_LEFT_SIGN = (1, -1, -1, -1, 1, 1, -1, 1, 1, 1, 1, -1, 1, -1, 1, 1)
+_CONJ_SIGN = (1, -1, -1, -1)
+
+
 def quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    aw, ax, ay, az = a.unbind(-1)
-    bw, bx, by, bz = b.unbind(-1)
-    return torch.stack(
-        (
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ),
-        dim=-1,
-    )
+    """The Hamilton product a b (broadcasting over leading dimensions). As L(a) b: four
+    kernels (gather, sign, product, sum) where the sixteen products and twelve sums written out
+    are about thirty, and a walking step multiplies quaternions several times per world."""
+    left = a.index_select(-1, _constant(_LEFT_COMPONENT, a, torch.long))
+    left = left * _constant(_LEFT_SIGN, a)
+    left = left.unflatten(-1, (4, 4))
+    return (left * b.unsqueeze(-2)).sum(-1)
 
 
 def quat_conj(q: torch.Tensor) -> torch.Tensor:
-    # no new_tensor([1, -1, -1, -1]): a host-to-device copy each call would sync the GPU
-    return torch.cat((q[..., :1], -q[..., 1:]), dim=-1)
+    return q * _constant(_CONJ_SIGN, q)
 
 
 def quat_from_yaw(yaw: torch.Tensor) -> torch.Tensor:

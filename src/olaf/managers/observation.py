@@ -7,9 +7,10 @@ what a robot cannot measure). Each term: value -> + uniform noise (group with no
 
 from __future__ import annotations
 
+import math
+
 import torch
 
-from olaf import worlds as W
 from olaf.managers.base import resolve_term
 from olaf.terms import observations as obs_terms
 
@@ -26,26 +27,49 @@ class ObservationManager:
                 noise = t.noise if gcfg.noise else 0.0
                 terms.append((name, fn, dict(t.params), noise, t.scale, t.clip))
             self.groups[group] = terms
-        # One evaluation fixes the sizes.
+        # One evaluation fixes the sizes; then each group's noise, scale and clip become one
+        # vector over its columns, applied to the concatenated group in a kernel each, not per
+        # term (a group has up to 17 terms, and a GPU step is bound by its kernel count).
+        self._post: dict[str, tuple] = {}
         for group, terms in self.groups.items():
-            self.layout[group] = [(name, self._term(*rest).shape[1]) for name, *rest in terms]
+            sizes = [self._raw(fn, params).shape[1] for _, fn, params, *_ in terms]
+            self.layout[group] = [(t[0], n) for t, n in zip(terms, sizes, strict=True)]
+            self._post[group] = self._columns(terms, sizes)
 
-    def _term(self, fn, params, noise, scale, clip) -> torch.Tensor:
+    def _raw(self, fn, params) -> torch.Tensor:
         x = fn(self.env, **params)
-        if x.ndim == 1:
-            x = x[:, None]
-        if noise > 0.0:
-            x = x + W.uniform(x.shape, (-noise, noise), x.device)
-        x = x * scale
+        return x[:, None] if x.ndim == 1 else x
+
+    def _columns(self, terms, sizes) -> tuple:
+        """(noise amplitude, scale, clip bound) per column, or None where no column needs it."""
+
+        def per_column(values):
+            parts = [torch.full((n,), float(v)) for v, n in zip(values, sizes, strict=True)]
+            return torch.cat(parts).to(self.env.device)
+
+        noise = [t[3] for t in terms]
+        scale = [t[4] for t in terms]
+        clip = [math.inf if t[5] is None else t[5] for t in terms]
+        return (
+            per_column(noise) if any(v > 0.0 for v in noise) else None,
+            per_column(scale) if any(v != 1.0 for v in scale) else None,
+            per_column(clip) if any(math.isfinite(v) for v in clip) else None,
+        )
+
+    def _group(self, group: str) -> torch.Tensor:
+        """value -> + uniform noise -> * scale -> clip, for the group's terms side by side."""
+        x = torch.cat([self._raw(fn, params) for _, fn, params, *_ in self.groups[group]], dim=1)
+        noise, scale, clip = self._post[group]
+        if noise is not None:  # U(-a, a) per column: U(-1, 1) times its amplitude
+            x = x + torch.empty_like(x).uniform_(-1.0, 1.0).mul_(noise)
+        if scale is not None:
+            x = x * scale
         if clip is not None:
-            x = x.clamp(-clip, clip)
+            x = torch.maximum(torch.minimum(x, clip), -clip)
         return x
 
     def compute(self) -> dict[str, torch.Tensor]:
-        return {
-            group: torch.cat([self._term(*rest) for _, *rest in terms], dim=1)
-            for group, terms in self.groups.items()
-        }
+        return {group: self._group(group) for group in self.groups}
 
     def dims(self) -> dict[str, int]:
         return {g: sum(n for _, n in lay) for g, lay in self.layout.items()}

@@ -32,6 +32,9 @@ def trained_run(tmp_path_factory, task: str) -> tuple[Path, str]:
             f"task={task}",
             "runner.max_iterations=2",
             "runner.save_interval=1",
+            # every world ends an episode within the 48 steps (rsl-rl logs the episode curves,
+            # Training/mean_reward, only once one has ended; falls alone would leave it to chance)
+            "episode_length_s=0.6",
             f"log_root={root}",
             *SMALL,
         )

@@ -20,7 +20,8 @@ def _constant(values: tuple, like: torch.Tensor, dtype=None) -> torch.Tensor:
     key = (values, like.device, dtype or like.dtype)
     t = _CONSTANTS.get(key)
     if t is None:
-        t = _CONSTANTS[key] = torch.tensor(values, device=like.device, dtype=key[2])
+        with torch.inference_mode(False):  # made under inference mode, autograd could not use it
+            t = _CONSTANTS[key] = torch.tensor(values, device=like.device, dtype=key[2])
     return t
 
 

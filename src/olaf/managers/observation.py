@@ -47,13 +47,15 @@ class ObservationManager:
             parts = [torch.full((n,), float(v)) for v, n in zip(values, sizes, strict=True)]
             return torch.cat(parts).to(self.env.device)
 
-        noise = [t[3] for t in terms]
+        noise = [max(t[3], 0.0) for t in terms]
         scale = [t[4] for t in terms]
         clip = [math.inf if t[5] is None else t[5] for t in terms]
         return (
             per_column(noise) if any(v > 0.0 for v in noise) else None,
             per_column(scale) if any(v != 1.0 for v in scale) else None,
-            per_column(clip) if any(math.isfinite(v) for v in clip) else None,
+            torch.stack((-per_column(clip), per_column(clip)))
+            if any(math.isfinite(v) for v in clip)
+            else None,
         )
 
     def _group(self, group: str) -> torch.Tensor:
@@ -65,7 +67,7 @@ class ObservationManager:
         if scale is not None:
             x = x * scale
         if clip is not None:
-            x = torch.maximum(torch.minimum(x, clip), -clip)
+            x = torch.clamp(x, clip[0], clip[1])
         return x
 
     def compute(self) -> dict[str, torch.Tensor]:

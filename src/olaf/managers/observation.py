@@ -47,15 +47,14 @@ class ObservationManager:
             parts = [torch.full((n,), float(v)) for v, n in zip(values, sizes, strict=True)]
             return torch.cat(parts).to(self.env.device)
 
-        noise = [max(t[3], 0.0) for t in terms]
-        scale = [t[4] for t in terms]
-        clip = [math.inf if t[5] is None else t[5] for t in terms]
+        _, _, _, noise, scale, clip = zip(*terms, strict=True)
+        noise = [max(v, 0.0) for v in noise]
+        clip = [math.inf if v is None else v for v in clip]
+        bound = per_column(clip) if any(math.isfinite(v) for v in clip) else None
         return (
             per_column(noise) if any(v > 0.0 for v in noise) else None,
             per_column(scale) if any(v != 1.0 for v in scale) else None,
-            torch.stack((-per_column(clip), per_column(clip)))
-            if any(math.isfinite(v) for v in clip)
-            else None,
+            None if bound is None else torch.stack((-bound, bound)),
         )
 
     def _group(self, group: str) -> torch.Tensor:

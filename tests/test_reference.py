@@ -496,8 +496,9 @@ def test_generator_output_shapes_dtypes_and_devices(robot, library):
                 shapes[name] = shapes[name + "_w"] = (n, 3)
             shapes["torso_quat"] = shapes["torso_quat_w"] = (n, 4)
             shapes["foot_pos"] = shapes["foot_pos_w"] = (n, 2, 3)
-            shapes["com"] = shapes["com_w"] = (n, 3)
-            for name, t in ref.as_dict().items():
+            shapes["com"] = shapes["com_w"] = shapes["frame"] = (n, 3)
+            world = {k: getattr(ref, k) for k in shapes if k.endswith("_w")}
+            for name, t in {**ref.as_dict(), **world}.items():
                 assert tuple(t.shape) == shapes[name], (kind, name)
                 assert t.device.type == dev and t.dtype == torch.float32 and torch.isfinite(t).all()
             torch.testing.assert_close(ref.torso_quat.norm(dim=1), torch.ones(n, device=dev))

@@ -394,18 +394,18 @@ class OlafEnv:
         return terminated, truncated, reward
 
     def advance_phase_and_path_frame(self) -> None:
-        if self.kind == "walk":
-            self.phase = torch.remainder(self.phase + self.dt / self.reference.period, 1.0)
-            v_path = self.commands.command[:, VELOCITY]
-        else:
-            v_path = torch.zeros(self.num_envs, 3, device=self.device)
         v = self.sim.views
-        feet = v.site_xpos[:, self.foot_sites]
-        feet_quat = quat_mul(
-            v.xquat[:, self.foot_bodies], self.foot_site_quat.expand(self.num_envs, -1, -1)
-        )
+        walking = self.kind == "walk"
+        if walking:
+            self.phase = torch.remainder(self.phase + self.dt / self.reference.period, 1.0)
+            v_path, feet, feet_quat = self.commands.command[:, VELOCITY], None, None
+        else:  # standing: the frame follows the feet
+            v_path = None
+            feet = v.site_xpos[:, self.foot_sites]
+            feet_quat = quat_mul(
+                v.xquat[:, self.foot_bodies], self.foot_site_quat.expand(self.num_envs, -1, -1)
+            )
         torso_pos, torso_quat = v.qpos[:, 0:3], v.qpos[:, 3:7]
-        walking = torch.full((self.num_envs,), self.kind == "walk", device=self.device)
         self.path_frame = pf.step_path_frame(
             self.path_frame,
             walking,

@@ -22,10 +22,15 @@ NECK = slice(0, 3)  # g_t starts with the neck targets (pitch, yaw, roll) for bo
 
 @dataclass
 class Reference:
-    """The kinematic target x_t for N worlds. Path-frame quantities (superscript P in the paper)
-    plus their world-frame versions (suffix _w). Velocities are world-frame velocities; the
-    unsuffixed ones are expressed in the path frame's axes. Joints: the 15 backbone joints in
-    actuator order (left leg, right leg, neck)."""
+    """The kinematic target x_t for N worlds: path-frame quantities (superscript P in the paper)
+    and the path frame they are relative to. Velocities are world-frame velocities expressed in
+    the path frame's axes. Joints: the 15 backbone joints in actuator order (left leg, right leg,
+    neck).
+
+    The world-frame versions (suffix ``_w``) are properties, computed when asked for: the rewards
+    and observations of the training step use only the path-frame quantities, so the step does
+    not pay for the world ones (six frame transforms, about 60 kernel launches on each call of
+    the generator); evaluation, the runtime and the tests ask for them."""
 
     torso_pos: torch.Tensor  # (N, 3)
     torso_quat: torch.Tensor  # (N, 4) w, x, y, z, relative to the path frame
@@ -36,12 +41,31 @@ class Reference:
     contact: torch.Tensor  # (N, 2) c_L, c_R in {0, 1}
     foot_pos: torch.Tensor  # (N, 2, 3) foot sole sites (left, right)
     com: torch.Tensor  # (N, 3) whole-body centre of mass (neck at its default)
-    torso_pos_w: torch.Tensor
-    torso_quat_w: torch.Tensor
-    torso_lin_vel_w: torch.Tensor
-    torso_ang_vel_w: torch.Tensor
-    foot_pos_w: torch.Tensor
-    com_w: torch.Tensor
+    frame: torch.Tensor  # (N, 3) the path frame (x, y, yaw) the reference is relative to
+
+    @property
+    def torso_pos_w(self) -> torch.Tensor:
+        return pf.pos_to_world(self.frame, self.torso_pos)
+
+    @property
+    def torso_quat_w(self) -> torch.Tensor:
+        return pf.quat_to_world(self.frame, self.torso_quat)
+
+    @property
+    def torso_lin_vel_w(self) -> torch.Tensor:
+        return pf.vec_to_world(self.frame, self.torso_lin_vel)
+
+    @property
+    def torso_ang_vel_w(self) -> torch.Tensor:
+        return pf.vec_to_world(self.frame, self.torso_ang_vel)
+
+    @property
+    def foot_pos_w(self) -> torch.Tensor:
+        return pf.pos_to_world(self.frame, self.foot_pos)
+
+    @property
+    def com_w(self) -> torch.Tensor:
+        return pf.pos_to_world(self.frame, self.com)
 
     def as_dict(self) -> dict[str, torch.Tensor]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -136,7 +160,7 @@ class _Generator:
 
     def _assemble(self, frame, v: torch.Tensor, cols, g: torch.Tensor, moving: bool) -> Reference:
         n = v.shape[0]
-        frame = frame.to(self.dtype)
+        frame = frame.to(self.dtype, copy=True)  # its own copy: resets write the env's in place
         neck = g[:, NECK].to(self.dtype).clamp(self.neck_low, self.neck_high)
         quat = quat_normalize(v[:, cols["torso_quat"]])
         torso_pos = v[:, cols["torso_pos"]]
@@ -159,12 +183,7 @@ class _Generator:
             contact=(v[:, cols["contact"]] > 0.5).to(self.dtype),
             foot_pos=foot,
             com=v[:, cols["com"]],
-            torso_pos_w=pf.pos_to_world(frame, torso_pos),
-            torso_quat_w=pf.quat_to_world(frame, quat),
-            torso_lin_vel_w=pf.vec_to_world(frame, lin),
-            torso_ang_vel_w=pf.vec_to_world(frame, ang),
-            foot_pos_w=pf.pos_to_world(frame, foot),
-            com_w=pf.pos_to_world(frame, v[:, cols["com"]]),
+            frame=frame,
         )
 
 

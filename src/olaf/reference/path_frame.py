@@ -84,21 +84,31 @@ def feet_midpoint_heading(
 
 def step_path_frame(
     state: torch.Tensor,
-    walking: torch.Tensor,
-    v_path: torch.Tensor,
-    foot_pos: torch.Tensor,
-    foot_quat: torch.Tensor,
+    walking: torch.Tensor | bool,
+    v_path: torch.Tensor | None,
+    foot_pos: torch.Tensor | None,
+    foot_quat: torch.Tensor | None,
     torso_pos: torch.Tensor,
     torso_quat: torch.Tensor,
     dt: float,
     params: PathFrameParams,
 ) -> torch.Tensor:
-    """One path-frame update for all worlds: walking worlds (bool mask (N,)) integrate v_path,
-    standing worlds converge to the feet; then every frame is clamped to its torso."""
-    walked = integrate_walking(state, v_path, dt)
-    mid, heading = feet_midpoint_heading(foot_pos, foot_quat)
-    stood = converge_standing(state, mid, heading, dt, params.time_constant)
-    new = torch.where(walking[:, None], walked, stood)
+    """One path-frame update for all worlds: walking worlds integrate v_path, standing worlds
+    converge to the feet; then every frame is clamped to its torso.
+
+    ``walking``: a bool mask (N,), or one bool when all worlds alike walk or stand (a task's
+    worlds do): then only that update is computed, and walking needs no feet (None)."""
+    if isinstance(walking, bool):
+        if walking:
+            new = integrate_walking(state, v_path, dt)
+        else:
+            mid, heading = feet_midpoint_heading(foot_pos, foot_quat)
+            new = converge_standing(state, mid, heading, dt, params.time_constant)
+    else:
+        walked = integrate_walking(state, v_path, dt)
+        mid, heading = feet_midpoint_heading(foot_pos, foot_quat)
+        stood = converge_standing(state, mid, heading, dt, params.time_constant)
+        new = torch.where(walking[:, None], walked, stood)
     return clamp_to_torso(
         new, torso_pos[:, :2], yaw_of_quat(torso_quat), params.max_distance, params.max_yaw
     )
@@ -163,9 +173,12 @@ def torso_in_path_frame(
 ) -> dict[str, torch.Tensor]:
     """Torso position, orientation and (world-frame) velocities expressed relative to the path
     frame: the p^P, theta^P, v^P, omega^P of the paper's observation and reward terms."""
-    out = {"pos": pos_to_path(state, torso_pos), "quat": quat_to_path(state, torso_quat)}
-    if lin_vel_w is not None:
-        out["lin_vel"] = vec_to_path(state, lin_vel_w)
-    if ang_vel_w is not None:
-        out["ang_vel"] = vec_to_path(state, ang_vel_w)
+    # one rotation by -yaw for the position and both velocities: the step reads them every step
+    # (twice when worlds reset), and one rotation of three vectors is a third of the kernels
+    given = {"lin_vel": lin_vel_w, "ang_vel": ang_vel_w}
+    vectors = {"pos": torso_pos - torch.nn.functional.pad(state[:, :2], (0, 1))}
+    vectors |= {name: v for name, v in given.items() if v is not None}
+    rotated = rotate_z(torch.stack(list(vectors.values()), 1), -state[:, 2:3])
+    out = dict(zip(vectors, rotated.unbind(1), strict=True))
+    out["quat"] = quat_to_path(state, torso_quat)
     return out

@@ -146,6 +146,21 @@ def test_commands_stay_in_range_and_are_resampled_when_their_hold_runs_out():
     assert torch.all(m.command == 0)
 
 
+def test_a_resampled_command_is_seen_by_the_policy_before_it_is_scored(env):
+    """The step is scored against the reference of the command the policy acted on; a command
+    resampled in it shows first in the observation, then in the next step's reference."""
+    env.reset_worlds(torch.arange(NUM))
+    env.commands.time_left[0] = 0.5 * env.dt  # world 0's hold runs out within this step
+    env.commands.time_left[1:] = 100.0
+    acted_on = env.commands.command.clone()
+    env.step(torch.zeros(NUM, env.num_actions))
+    neck = slice(12, 15)  # the reference neck is g_t's neck targets
+    lo, hi = env.reference.neck_low, env.reference.neck_high
+    torch.testing.assert_close(env.ref.joint_pos[:, neck], acted_on[:, 0:3].clamp(lo, hi))
+    assert (env.commands.command[0] != acted_on[0]).all()
+    torch.testing.assert_close(env.commands.command[1:], acted_on[1:])
+
+
 def test_inverse_weights_are_refreshed_every_inertia_constants_every_steps(env, monkeypatch):
     """Resets in the step recompute subtree masses only; the inverse weights follow on a fixed
     schedule (sim.inertia_constants_every) instead of at every reset, and an exact reset from

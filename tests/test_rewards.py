@@ -144,6 +144,7 @@ def _env_with(num=2, **state):
         actions=actions,
         action_scale=torch.full((15,), 0.5),
         joint_limits=limits,
+        terminations=SimpleNamespace(terminated=torch.zeros(num, dtype=torch.bool)),
     )
 
 
@@ -186,6 +187,12 @@ def test_action_rate_and_acceleration_use_the_last_three_position_targets():
     expected = -((0.5 * (0.3 - 0.2 + 0.05)) ** 2)
     assert R.leg_action_acceleration(env).item() == pytest.approx(expected)
     assert R.neck_action_rate(env).item() == pytest.approx(-((0.5 * 0.2) ** 2))
+
+
+def test_survival_is_paid_while_up_and_not_on_the_step_that_fails():
+    env = _env_with()
+    env.terminations.terminated = torch.tensor([False, True])
+    assert R.survival(env).tolist() == [1.0, 0.0]
 
 
 def test_contact_counts_feet_matching_the_reference():

@@ -380,9 +380,8 @@ class OlafEnv:
         """What follows physics, up to the resets: pure torch (``sim.compile`` compiles it, and
         then times it as one stage: its stages are fused)."""
         timer = self.timer if not self.cfg.sim.compile else _untimed
-        with timer("path_frame_commands"):
+        with timer("path_frame"):
             self.advance_phase_and_path_frame()
-            self.commands.step(self.dt)
         with timer("state"):
             self.read_state()
         with timer("reference"):
@@ -391,6 +390,11 @@ class OlafEnv:
             terminated, truncated = self.terminations.compute()
             # a diverged world's state is garbage: it ends, and its reward is 0, never NaN
             reward = self.rewards.compute(valid=~self.sim.views.diverged)
+        with timer("commands"):
+            # After the reward: a new g_t is first seen by the policy (this step's observation),
+            # then moves the path frame and the reference of the next step. Resampled before
+            # the reward, it would score the step against a command the policy never saw.
+            self.commands.step(self.dt)
         return terminated, truncated, reward
 
     def advance_phase_and_path_frame(self) -> None:

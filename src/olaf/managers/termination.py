@@ -19,6 +19,8 @@ class TerminationManager:
         self.last = {
             n: torch.zeros(env.num_envs, dtype=torch.bool, device=env.device) for n in self.names
         }
+        # the failures of the step being scored (the survival reward is not paid on them)
+        self.terminated = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
 
     def compute(self) -> tuple[torch.Tensor, torch.Tensor]:
         n, dev = self.env.num_envs, self.env.device
@@ -33,6 +35,7 @@ class TerminationManager:
                 terminated |= hit
         # A world that fails on its last step failed: no bootstrap.
         truncated &= ~terminated
+        self.terminated = terminated
         return terminated, truncated
 
     def episode_flags(self) -> torch.Tensor:

@@ -119,7 +119,9 @@ def contact(env) -> torch.Tensor:
 
 
 def survival(env) -> torch.Tensor:
-    return torch.ones(env.num_envs, device=env.device)
+    """1 for every step the robot is still up: not on the step that ends in a failure (the
+    terminations are computed before the rewards), so a fall costs the step it happens in."""
+    return (~env.terminations.terminated).float()
 
 
 # ---------------------------------------------------------------------------------------------

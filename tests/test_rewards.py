@@ -145,6 +145,7 @@ def _env_with(num=2, **state):
         action_scale=torch.full((15,), 0.5),
         joint_limits=limits,
         terminations=SimpleNamespace(terminated=torch.zeros(num, dtype=torch.bool)),
+        sim=SimpleNamespace(physics_dt=1 / 600, decimation=12, set_impact_dv_max=lambda v: None),
     )
 
 
@@ -205,7 +206,6 @@ def test_reward_manager_scales_by_dt_and_drops_zero_weights():
         "olaf_walk", ["rewards.survival.weight=2.0", "rewards.impact_reduction.weight=0"]
     ).rewards
     env = _env_with()
-    env.sim = SimpleNamespace(set_impact_dv_max=lambda v: None)
     only = {k: v for k, v in cfg.items() if k in ("survival", "impact_reduction", "contact")}
     m = RewardManager(only, env)
     assert "impact_reduction" not in m.names
@@ -269,11 +269,32 @@ def test_every_table_II_term_against_a_hand_computed_value():
         "joint_acceleration": -1.0e4,
         "joint_torques": -30.0,
         "foot_foot_collision": -1.0,
-        "impact_reduction": -0.29,
+        # (0.25 + 0.04) (m/s)^2 of velocity change over 12 substeps of 1/600 s: a mean squared
+        # rate of 0.29 / (12 / 600^2) (m/s^2)^2
+        "impact_reduction": -0.29 * 600**2 / 12,
         "survival": 1.0,
     }
     for name, value in expected.items():
         assert _one(env, name) == pytest.approx(value, rel=1e-5), name
+
+
+def test_the_impact_term_at_the_papers_weight_is_felt_on_a_hard_touchdown_and_saturates():
+    """As a velocity rate, a 0.5 m/s touchdown stopped within 3 substeps costs a real share of
+    the survival reward at Table III's weights (as a velocity change in m/s it would be 1e-5)."""
+    cfg = load_task("olaf_walk").rewards
+    w_impact, w_survival = cfg["impact_reduction"].weight, cfg["survival"].weight
+    a_max = cfg["impact_reduction"].params["a_max"]
+    env = _env_with(num=1)
+    handed = []
+    env.sim.set_impact_dv_max = handed.append
+    R.impact_reduction.setup(env, a_max=a_max)
+    assert handed == [pytest.approx(a_max / 600)]  # saturation of each substep's velocity change
+    env.state.foot_dvz_sq_clipped[0] = torch.tensor([3 * min(0.5 / 3, handed[0]) ** 2, 0.0])
+    share = w_impact * -R.impact_reduction(env).item() / w_survival
+    assert 0.1 < share < 1.0
+    # at most every substep saturated on both feet: bounded, whatever the contact solver does
+    env.state.foot_dvz_sq_clipped[0] = torch.full((2,), 12 * handed[0] ** 2)
+    assert -R.impact_reduction(env).item() == pytest.approx(2 * a_max**2, rel=1e-5)
 
 
 def test_neck_temperature_term_reads_the_neck_only_and_the_clipped_rate():

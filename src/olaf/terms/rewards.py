@@ -198,17 +198,25 @@ def foot_foot_collision(env) -> torch.Tensor:
 # Impact reduction
 
 
-def impact_reduction(env, dv_max: float = 1.0) -> torch.Tensor:
-    """-sum over feet and substeps of min(dv_z^2, dv_max^2).
+def impact_reduction(env, a_max: float = 100.0) -> torch.Tensor:
+    """-sum over feet of min(dv_z^2, dv_max^2), with dv_z the sole's vertical velocity *rate*
+    (m/s^2) between consecutive simulation steps, averaged over the step's substeps.
 
-    The simulator saturates each substep's dv_z^2 as it accumulates (the per-substep values are
-    never stored); ``setup`` hands it dv_max when the reward manager is built.
+    Why a rate: Table II's caption penalizes "large foot velocity rates", and only a rate gives
+    the term a size at Table III's weight (2.5e-3). Taken as a velocity change in m/s per 600 Hz
+    substep it is about 1e-6 of the survival reward and could not change a gait. As a rate, a
+    swing's 10-30 m/s^2 cost 1-10 % of survival on a step and a hard touchdown more. ``a_max``
+    saturates each substep's rate (the contact solver's occasional spikes, as the paper says);
+    the simulator accumulates the saturated squared velocity changes, sum_k min(dv_k^2,
+    (a_max dt)^2), so the mean squared rate is that sum / (dt^2 * substeps).
     """
-    return -torch.sum(env.state.foot_dvz_sq_clipped, dim=-1)
+    sim = env.sim
+    per_step = sim.physics_dt**2 * sim.decimation
+    return -torch.sum(env.state.foot_dvz_sq_clipped, dim=-1) / per_step
 
 
-def _impact_reduction_setup(env, dv_max: float = 1.0) -> None:
-    env.sim.set_impact_dv_max(dv_max)
+def _impact_reduction_setup(env, a_max: float = 100.0) -> None:
+    env.sim.set_impact_dv_max(a_max * env.sim.physics_dt)
 
 
 impact_reduction.setup = _impact_reduction_setup

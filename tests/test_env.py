@@ -161,6 +161,22 @@ def test_a_resampled_command_is_seen_by_the_policy_before_it_is_scored(env):
     torch.testing.assert_close(env.commands.command[1:], acted_on[1:])
 
 
+def test_the_critic_is_told_of_a_push_for_exactly_the_steps_it_acts(env):
+    from olaf.terms.observations import external_force
+
+    env.reset_worlds(torch.arange(NUM))
+    env.wrenches.disturbance.zero_()
+    push = torch.tensor([120.0, 0.0, 0.0, 0.0, 0.0, 5.0])
+    env.wrenches.push[0], env.wrenches.push_time_left[0] = push, 2.5 * env.dt  # three steps
+    seen = []
+    for _ in range(4):
+        seen.append(external_force(env)[0].clone())
+        env.step(torch.zeros(NUM, env.num_actions))
+    for told in seen[:3]:
+        torch.testing.assert_close(told, push / env._wrench_scale)
+    assert not seen[3].any()
+
+
 def test_inverse_weights_are_refreshed_every_inertia_constants_every_steps(env, monkeypatch):
     """Resets in the step recompute subtree masses only; the inverse weights follow on a fixed
     schedule (sim.inertia_constants_every) instead of at every reset, and an exact reset from

@@ -106,11 +106,18 @@ class Wrenches:
 
     def total(self, dt: float) -> torch.Tensor:
         """(N, bodies, 6) to apply during the next step; pushes expire after their duration."""
-        active = (self.push_time_left > 0).float()[:, None]
-        self.push_time_left -= dt
         w = self.disturbance.clone()
-        w[:, 0] += self.push * active
+        w[:, 0] += self.torso_push()
+        self.push_time_left -= dt
         return w
+
+    def torso_push(self) -> torch.Tensor:
+        """(N, 6) the push the next step applies to the torso (zero once it has expired)."""
+        return self.push * (self.push_time_left > 0).float()[:, None]
+
+    def torso_upcoming(self) -> torch.Tensor:
+        """(N, 6) the torso's wrench during the next step: what the critic is told."""
+        return self.disturbance[:, 0] + self.torso_push()
 
     def reset(self, env_ids) -> None:
         for x in (self.push, self.push_time_left, self.disturbance):
@@ -124,7 +131,6 @@ class Privileged:
         self.friction = torch.full((n,), friction, device=device)
         self.mass_com = torch.zeros(n, 5, device=device)
         self.actuator_scales = torch.ones(n, 3 * num_actions, device=device)
-        self.torso_wrench = torch.zeros(n, 6, device=device)
 
 
 class JointIndex:
@@ -321,7 +327,6 @@ class OlafEnv:
             self.sim.set_external_wrench(
                 self.wrenches.disturbance_bodies, wrench[..., :3], wrench[..., 3:]
             )
-            self.privileged.torso_wrench = wrench[:, 0] / self._wrench_scale
         with timer("physics"):
             self.sim.advance(self.q_default + self.action_scale * a)
             self.episode_step += 1

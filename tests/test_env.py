@@ -1,6 +1,7 @@
 """The two tasks end to end on Warp's CPU device: shapes, resets, time-outs, randomization."""
 
 import dataclasses
+import math
 
 import pytest
 import torch
@@ -130,20 +131,43 @@ def test_commands_stay_in_range_and_are_resampled_when_their_hold_runs_out():
 
     cfg = load_task("olaf_walk").commands
     m = CommandManager(cfg, "walk", 64, "cpu")
-    m.sample(torch.arange(64))
-    before = m.command.clone()
+    m.start(torch.arange(64), *m.draw(64))
+    before = m.target.clone()
     m.time_left[:32] = 0.01  # due within the next step
     m.time_left[32:] = 100.0
     m.step(0.02)
-    changed = (m.command != before).any(dim=1)
+    changed = (m.target != before).any(dim=1)
     assert changed[:32].all() and not changed[32:].any()
+    assert torch.all(m.target >= m.low) and torch.all(m.target <= m.high)
     assert torch.all(m.command >= m.low) and torch.all(m.command <= m.high)
     lo, hi = cfg.resample_s
     assert torch.all((m.time_left[:32] >= lo) & (m.time_left[:32] <= hi))
-    # scripted commands are held until told otherwise
+    # scripted commands are g_t at once, held until told otherwise
     m.set(torch.arange(64), torch.zeros(64, m.dim))
     m.step(1e6)
     assert torch.all(m.command == 0)
+
+
+def test_g_t_follows_a_resampled_command_with_the_smoothing_time_constant():
+    """No jump in g_t: after t it has covered 1 - exp(-t / tau) of the way."""
+    from olaf.managers.command import CommandManager
+
+    cfg = load_task("olaf_stand").commands
+    m = CommandManager(cfg, "stand", 8, "cpu")
+    start, goal = m.draw(8)[0], m.draw(8)[0]
+    m.start(torch.arange(8), start, torch.full((8,), 100.0))
+    m.target[:] = goal
+    dt, tau = 0.02, cfg.smoothing_s
+    steps = []
+    k = round(tau / dt)  # about one time constant
+    for _ in range(k):
+        previous = m.command.clone()
+        m.step(dt)
+        steps.append((m.command - previous).abs().max().item())
+    torch.testing.assert_close(
+        m.command, goal + (start - goal) * math.exp(-k * dt / tau), atol=1e-5, rtol=0
+    )
+    assert max(steps) < 0.1 * (goal - start).abs().max().item() + 1e-6  # no step jumps far
 
 
 def test_a_resampled_command_is_seen_by_the_policy_before_it_is_scored(env):

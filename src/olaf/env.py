@@ -550,8 +550,7 @@ class OlafEnv:
             draws = self._start_pool  # drawn for every world beforehand (sim.reset_pool_every)
         else:
             draws = self._draw_starts(W.count(sel))
-        W.assign(self.commands.command, sel, draws["command"])
-        W.assign(self.commands.time_left, sel, draws["hold"])
+        self.commands.start(sel, draws["command"], draws["hold"])
         W.assign(self.phase, sel, draws["phase"])
         W.assign(self.path_frame, sel, draws["frame"])
         # the initial_temperatures event wrote the start temperatures

@@ -1,7 +1,15 @@
 """Command manager: the control input g_t (paper eq. motion_generation), randomized across its
-full range during training and resampled during episodes."""
+full range during training and resampled during episodes.
+
+A resampled command is a target that g_t follows through a first-order filter
+(``commands.smoothing_s``), as the Animation Engine's inputs are smooth at run time. Jumping,
+g_t would move the neck reference by up to 1.6 rad in one step: the 40-weight neck term would
+then outweigh every other reward for half a second, and the policy would learn to snap a heavy
+head (and heat its neck) for a motion it never meets on the robot."""
 
 from __future__ import annotations
+
+import math
 
 import torch
 
@@ -39,7 +47,8 @@ class CommandManager:
         self.kind, self.names, self.cfg, self.device = kind, names, cfg, device
         r = torch.tensor([cfg.ranges[n] for n in names], dtype=torch.float32, device=device)
         self.low, self.high = r[:, 0], r[:, 1]
-        self.command = torch.zeros(num_envs, len(names), device=device)
+        self.command = torch.zeros(num_envs, len(names), device=device)  # g_t
+        self.target = torch.zeros(num_envs, len(names), device=device)  # what g_t moves to
         self.time_left = torch.zeros(num_envs, device=device)
 
     @property
@@ -56,18 +65,28 @@ class CommandManager:
         return g, W.uniform(n, self.cfg.resample_s, self.device)
 
     def sample(self, env_ids: torch.Tensor) -> None:
-        """Fresh commands for a selection of worlds (indices or a bool mask, ``olaf.worlds``)."""
+        """Fresh targets for a selection of worlds (indices or a bool mask, ``olaf.worlds``)."""
         g, hold = self.draw(W.count(env_ids))
-        W.assign(self.command, env_ids, g)
+        W.assign(self.target, env_ids, g)
+        W.assign(self.time_left, env_ids, hold)
+
+    def start(self, env_ids, g: torch.Tensor, hold: torch.Tensor) -> None:
+        """An episode's first command: g_t starts on it (nothing to move from)."""
+        for x in (self.command, self.target):
+            W.assign(x, env_ids, g)
         W.assign(self.time_left, env_ids, hold)
 
     def step(self, dt: float) -> None:
-        """Resample the worlds whose hold ran out. Drawn for all worlds and selected with a mask:
-        no host synchronisation in the step (a draw is cheap; a nonzero() would stall the GPU)."""
+        """Resample the targets whose hold ran out, and move g_t toward its target. Drawn for
+        all worlds and selected with a mask: no host synchronisation in the step (a draw is
+        cheap; a nonzero() would stall the GPU)."""
         self.time_left -= dt
         self.sample(self.time_left <= 0)
+        tau = self.cfg.smoothing_s
+        alpha = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
+        self.command += alpha * (self.target - self.command)
 
     def set(self, env_ids, values: torch.Tensor) -> None:
-        """Scripted commands (play, evaluation): hold these until told otherwise."""
-        W.assign(self.command, env_ids, values)
-        W.assign(self.time_left, env_ids, float("inf"))
+        """Scripted commands (play, evaluation): g_t is these at once, held until told
+        otherwise (a script that wants smooth inputs gives smooth values)."""
+        self.start(env_ids, values, float("inf"))

@@ -20,6 +20,11 @@ from olaf.rotations import quat_normalize
 NECK = slice(0, 3)  # g_t starts with the neck targets (pitch, yaw, roll) for both policies
 
 
+def _in_world(to_world, name: str) -> property:
+    """A path-frame field of the reference expressed in the world, computed when read."""
+    return property(lambda self: to_world(self.frame, getattr(self, name)))
+
+
 @dataclass
 class Reference:
     """The kinematic target x_t for N worlds: path-frame quantities (superscript P in the paper)
@@ -43,29 +48,12 @@ class Reference:
     com: torch.Tensor  # (N, 3) whole-body centre of mass (neck at its default)
     frame: torch.Tensor  # (N, 3) the path frame (x, y, yaw) the reference is relative to
 
-    @property
-    def torso_pos_w(self) -> torch.Tensor:
-        return pf.pos_to_world(self.frame, self.torso_pos)
-
-    @property
-    def torso_quat_w(self) -> torch.Tensor:
-        return pf.quat_to_world(self.frame, self.torso_quat)
-
-    @property
-    def torso_lin_vel_w(self) -> torch.Tensor:
-        return pf.vec_to_world(self.frame, self.torso_lin_vel)
-
-    @property
-    def torso_ang_vel_w(self) -> torch.Tensor:
-        return pf.vec_to_world(self.frame, self.torso_ang_vel)
-
-    @property
-    def foot_pos_w(self) -> torch.Tensor:
-        return pf.pos_to_world(self.frame, self.foot_pos)
-
-    @property
-    def com_w(self) -> torch.Tensor:
-        return pf.pos_to_world(self.frame, self.com)
+    torso_pos_w = _in_world(pf.pos_to_world, "torso_pos")
+    torso_quat_w = _in_world(pf.quat_to_world, "torso_quat")
+    torso_lin_vel_w = _in_world(pf.vec_to_world, "torso_lin_vel")
+    torso_ang_vel_w = _in_world(pf.vec_to_world, "torso_ang_vel")
+    foot_pos_w = _in_world(pf.pos_to_world, "foot_pos")
+    com_w = _in_world(pf.pos_to_world, "com")
 
     def as_dict(self) -> dict[str, torch.Tensor]:
         return {f.name: getattr(self, f.name) for f in fields(self)}

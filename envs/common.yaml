@@ -1,14 +1,12 @@
 # What the standing and walking tasks share. Each task file includes this and its reward set.
 episode_length_s: 20.0
-# r_t = max(r_t, dt * w_survival): a step the robot is up never pays less than being alive does.
-# Under the initial exploration noise the Table III penalties outweigh the survival reward, so
-# with the plain sum ("none") staying alive has a negative return and PPO learns to fall early
-# (on the CPU, 100 iterations of olaf_stand took the mean episode from 35 to 12 steps).
-# legged_gym's floor at zero ("zero") stops that, but on a floored step being up and having
-# fallen then pay the same 0: early in training that is most steps, so the pressure to stay up
-# is lost too. Flooring at the survival reward keeps it. The per-term logs are unclipped
-# (docs/training.md, "Falling early").
-reward_floor: survival
+# r_t = max(r_t, 0), as legged_gym's only_positive_rewards. Under the initial exploration noise
+# the Table III penalties outweigh the survival reward (about -7 against +0.4 per step at unit
+# noise), so the return of staying alive is negative and PPO learns to fall early: on the CPU,
+# 100 iterations of olaf_stand took the mean episode from 35 to 12 steps with this off
+# (docs/training.md, "Falling early"). The floor acts only on steps whose total is negative;
+# the per-term logs are unclipped.
+only_positive_rewards: true
 
 sim:
   num_envs: 8192        # the paper's count, on a GPU

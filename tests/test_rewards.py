@@ -214,26 +214,20 @@ def test_reward_manager_scales_by_dt_and_drops_zero_weights():
     torch.testing.assert_close(r, torch.full((2,), (2.0 + 2.0) * 0.02))
 
 
-def test_a_step_the_robot_is_up_never_pays_less_than_being_alive_and_every_term_is_logged():
-    """The survival floor: penalties can take a step down to the survival reward, never below
-    it (so falling never pays); on the failing step, down to 0. The per-term episode sums still
-    see the penalty, and "zero" (legged_gym) and "none" (the paper's sum) are one key away."""
-    assert load_task("olaf_stand").reward_floor == "survival"
+def test_only_positive_rewards_floor_a_step_at_zero_but_log_every_term():
+    """A world whose penalties outweigh survival earns 0, never less (so falling never pays);
+    the per-term episode sums still see the penalty."""
     cfg = load_task("olaf_stand").rewards
+    assert load_task("olaf_stand").only_positive_rewards
     only = {k: v for k, v in cfg.items() if k in ("survival", "leg_action_rate")}
-    env = _env_with(num=3)
-    env.actions.current[1:, 0] = 10.0  # worlds 1, 2: a 5 rad target jump on one leg joint
-    env.terminations.terminated = torch.tensor([False, False, True])  # world 2 falls
-    alive = 20.0 * 0.02
-    floored = RewardManager(only, env, floor="survival")
-    r = floored.compute()
-    assert r.tolist() == pytest.approx([alive, alive, 0.0])
-    rate = floored.names.index("leg_action_rate")
-    assert floored.episode_sums[1, rate].item() == pytest.approx(-2.0 * 25.0 * 0.02)
-    assert RewardManager(only, env, floor="zero").compute().tolist() == pytest.approx([alive, 0, 0])
-    assert RewardManager(only, env, floor="none").compute()[1].item() < 0.0
-    without = {k: v for k, v in only.items() if k != "survival"}  # survival ablated: floor at 0
-    assert RewardManager(without, env, floor="survival").compute().min().item() == 0.0
+    env = _env_with()
+    env.actions.current[1, 0] = 10.0  # world 1: a 5 rad target jump on one leg joint
+    clipped = RewardManager(only, env, only_positive=True)
+    r = clipped.compute()
+    assert r[0].item() == pytest.approx(20.0 * 0.02) and r[1].item() == 0.0
+    rate = clipped.names.index("leg_action_rate")
+    assert clipped.episode_sums[1, rate].item() == pytest.approx(-2.0 * 25.0 * 0.02)
+    assert RewardManager(only, env, only_positive=False).compute()[1].item() < 0.0
 
 
 def test_unknown_reward_term_fails_with_the_known_ones():

@@ -258,7 +258,7 @@ class OlafEnv:
 
         self.events = EventManager(cfg.events, self)
         self.terminations = TerminationManager(cfg.terminations, self)
-        self.rewards = RewardManager(cfg.rewards, self, cfg.reward_floor)
+        self.rewards = RewardManager(cfg.rewards, self, cfg.only_positive_rewards)
         self.episode_log = EpisodeLog(
             self.rewards.episode_log_keys + self.terminations.episode_log_keys,
             episode_log_size,

@@ -161,10 +161,9 @@ class TaskCfg:
     thermal: ThermalCfg = field(default_factory=ThermalCfg)
     observations: dict[str, ObsGroupCfg] = field(default_factory=dict)
     rewards: dict[str, TermCfg] = field(default_factory=dict)
-    # What a step's reward is floored at (managers/reward.py): "none" (the paper's plain sum),
-    # "zero" (legged_gym's only_positive_rewards) or "survival" (never less than being alive
-    # pays); envs/common.yaml chooses "survival" and says why.
-    reward_floor: Literal["none", "zero", "survival"] = "none"
+    # r_t = max(r_t, 0); envs/common.yaml turns it on and says why. Off here, so a run saved
+    # before the key existed resumes with the objective it was trained on.
+    only_positive_rewards: bool = False
     terminations: dict[str, TerminationTermCfg] = field(default_factory=dict)
     events: dict[str, EventTermCfg] = field(default_factory=dict)
 

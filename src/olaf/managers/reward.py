@@ -3,12 +3,7 @@
 Multiplying by the policy step dt (as Isaac Lab and legged_gym do) makes the return independent
 of the control rate; the relative weights are the paper's. A weight of 0 drops the term (it is
 not evaluated). Episode sums per term are kept for logging under ``Episode_Reward/<term>``
-(``olaf.episode_log``), unclipped.
-
-The floor (``reward_floor``): "none" returns the sum; "zero" floors it at 0 (legged_gym's
-only_positive_rewards); "survival" floors it at what the survival term paid this step (dt times
-its weight while the robot is up, 0 on the step it fails), so that no amount of penalty makes a
-step the robot is up worth less than a step after a fall.
+(``olaf.episode_log``).
 """
 
 from __future__ import annotations
@@ -21,9 +16,9 @@ from olaf.terms import rewards as reward_terms
 
 
 class RewardManager:
-    def __init__(self, cfg: dict, env, floor: str = "none"):
+    def __init__(self, cfg: dict, env, only_positive: bool = False):
         self.env = env
-        self.floor = floor
+        self.only_positive = only_positive
         self.dt = env.dt
         self.names: list[str] = []
         self.weights: list[float] = []
@@ -38,9 +33,6 @@ class RewardManager:
             self.names.append(name)
             self.weights.append(float(term.weight))
             self._terms.append((fn, dict(term.params)))
-        if floor not in ("none", "zero", "survival"):
-            raise ValueError(f"reward floor {floor!r}: one of none, zero, survival")
-        self._survival = self.names.index("survival") if "survival" in self.names else None
         n = env.num_envs
         self._weights = torch.tensor(self.weights, device=env.device) * self.dt
         self.episode_sums = torch.zeros(n, len(self.names), device=env.device)
@@ -58,11 +50,7 @@ class RewardManager:
         weighted = self.last_terms * self._weights
         self.episode_sums += weighted
         total = weighted.sum(dim=1)
-        if self.floor == "survival" and self._survival is not None:
-            return torch.maximum(total, weighted[:, self._survival])
-        if self.floor != "none":  # "zero", or "survival" with the survival term ablated
-            return total.clamp(min=0.0)
-        return total
+        return total.clamp(min=0.0) if self.only_positive else total
 
     def episode_returns(self, episode_length_s: float) -> torch.Tensor:
         """(num_envs, terms): each world's episode return so far per term, per second of the

@@ -13,3 +13,4 @@ commands:
     torso_yaw: [-0.35, 0.35]
     torso_height: [0.33, 0.40]
   resample_s: [2.0, 6.0]
+  smoothing_s: 0.25              # g_t follows a resampled command (managers/command.py)

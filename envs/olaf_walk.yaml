@@ -13,6 +13,7 @@ commands:
     yaw_rate: [-0.8, 0.8]
   resample_s: [3.0, 8.0]
   zero_probability: 0.1          # stepping in place
+  smoothing_s: 0.25              # g_t follows a resampled command (managers/command.py)
 observations:
   policy:
     terms:

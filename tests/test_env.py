@@ -181,8 +181,12 @@ def test_a_resampled_command_is_seen_by_the_policy_before_it_is_scored(env):
     neck = slice(12, 15)  # the reference neck is g_t's neck targets
     lo, hi = env.reference.neck_low, env.reference.neck_high
     torch.testing.assert_close(env.ref.joint_pos[:, neck], acted_on[:, 0:3].clamp(lo, hi))
-    assert (env.commands.command[0] != acted_on[0]).all()
-    torch.testing.assert_close(env.commands.command[1:], acted_on[1:])
+    # world 0: a new target, and g_t one filter step toward it (no jump); the others held
+    c = env.commands
+    assert (c.target[0, 0:3] != acted_on[0, 0:3]).all()  # the neck targets (never zeroed)
+    alpha = 1.0 - math.exp(-env.dt / env.cfg.commands.smoothing_s)
+    torch.testing.assert_close(c.command[0], acted_on[0] + alpha * (c.target[0] - acted_on[0]))
+    torch.testing.assert_close(c.command[1:], acted_on[1:])
 
 
 def test_the_critic_is_told_of_a_push_for_exactly_the_steps_it_acts(env):

@@ -6,11 +6,13 @@ One ``step(action)`` is one 50 Hz policy step, read top to bottom:
 2. The simulator runs 12 physics substeps at 600 Hz (first-order hold, low-pass, PD, thermal
    model and per-substep accumulators inside).
 3. The gait phase and the path frame advance (walking integrates the commanded path velocity,
-   standing converges to the feet; both stay near the torso); commands resample.
+   standing converges to the feet; both stay near the torso).
 4. The measured state is read and expressed relative to the path frame; the reference
    x_t = f(p_PF, g_t, phi_t) is evaluated for the same instant.
-5. Terminations, rewards, resets of finished worlds (events, new commands, a random phase,
-   a start on the reference), interval events, observations.
+5. Terminations and rewards; then commands resample and g_t moves toward its target (after the
+   reward, so the policy sees a new g_t before it is scored on it); resets of finished worlds
+   (events, new commands, a random phase, a start on the reference), interval events,
+   observations.
 
 No Python loop runs over worlds. Everything is batched torch on the simulator's device, and the
 step never synchronises the host with the device: finished worlds are reset by mask (the reset
@@ -637,6 +639,14 @@ class OlafEnv:
         grid = self.terrain.sample_offsets(self.device)  # (k, 2)
         xy = (pts[:, :, None, :] + grid[None, None]).reshape(self.num_envs, -1, 2)
         return self.terrain.height_at(xy) - self.state.torso_pos_w[:, 2:3]
+
+    def set_command(self, env_ids, g: torch.Tensor):
+        """Scripted g_t (play, evaluation): g_t is ``g`` at once and held, and the observation
+        the policy acts on next already shows it (returned), as a resampled command is shown
+        before it is scored."""
+        self.commands.set(env_ids, g)
+        self.obs = self.observations.compute()
+        return self.obs
 
     def tracking_error(self) -> torch.Tensor:
         """Mean absolute backbone joint-tracking error per world (rad): the paper's metric."""

@@ -67,8 +67,10 @@ class CommandCfg:
     ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
     resample_s: tuple[float, float] = (3.0, 8.0)
     zero_probability: float = 0.0  # walking: share of commands that stand still (zero velocity)
-    # time constant (s) of the first-order filter from a resampled command to g_t (0: g_t jumps)
-    smoothing_s: float = 0.25
+    # time constant (s) of the first-order filter from a resampled command to g_t (0: g_t jumps,
+    # as before the key existed: a saved run resumes with the commands it was trained on; the
+    # task files set 0.25, managers/command.py says why)
+    smoothing_s: float = 0.0
 
 
 @dataclass

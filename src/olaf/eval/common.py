@@ -209,7 +209,7 @@ def rollout(env, policy: Policy, steps: int, command=None, record=None, stop=Non
         for k in range(steps):
             if command is not None:
                 g = torch.as_tensor(command(k * env.dt), dtype=torch.float32, device=env.device)
-                env.commands.set(ids, g.expand(env.num_envs, -1))
+                obs = env.set_command(ids, g.expand(env.num_envs, -1))
             before = temperature.clone()
             obs, _, terminated, truncated, _ = env.step(policy.act(obs))
             if terminated.any():

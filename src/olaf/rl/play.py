@@ -194,7 +194,7 @@ def main(argv: list[str]) -> int:
             t = step * env.dt
             if args.commands == "sweep":
                 g = sweep_command(low, high, t, args.sweep_seconds)
-                env.commands.set(
+                obs = env.set_command(
                     torch.arange(env.num_envs, device=env.device), g.expand(env.num_envs, -1)
                 )
             actions = actor(obs_td(obs))

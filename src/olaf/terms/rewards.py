@@ -199,8 +199,9 @@ def foot_foot_collision(env) -> torch.Tensor:
 
 
 def impact_reduction(env, a_max: float = 100.0) -> torch.Tensor:
-    """-sum over feet of min(dv_z^2, dv_max^2), with dv_z the sole's vertical velocity *rate*
-    (m/s^2) between consecutive simulation steps, averaged over the step's substeps.
+    """-sum over feet of min(dv_z^2, dv_max^2) (Table II), with dv_z read as the sole's vertical
+    velocity *rate* between consecutive simulation steps: -sum over feet of the mean over the
+    step's substeps k of min(a_k^2, a_max^2), a_k = dv_k / dt (m/s^2).
 
     Why a rate: Table II's caption penalizes "large foot velocity rates", and only a rate gives
     the term a size at Table III's weight (2.5e-3). Taken as a velocity change in m/s per 600 Hz

@@ -189,6 +189,23 @@ def test_a_resampled_command_is_seen_by_the_policy_before_it_is_scored(env):
     torch.testing.assert_close(c.command[1:], acted_on[1:])
 
 
+def test_the_neck_reference_moves_with_g_t_at_its_rate(env):
+    """While g_t moves toward a new command, the neck reference is g_t's neck targets and its
+    velocity is their rate, so tracking the moving target is not penalized as motion."""
+    env.reset_worlds(torch.arange(NUM))
+    env.commands.time_left[:] = 0.5 * env.dt  # every hold runs out within this step
+    env.step(torch.zeros(NUM, env.num_actions))
+    g, rate = env.commands.command.clone(), env.commands.rate.clone()
+    env.commands.time_left[:] = 100.0
+    env.step(torch.zeros(NUM, env.num_actions))
+    neck = slice(12, 15)
+    lo, hi = env.reference.neck_low, env.reference.neck_high
+    inside = (g[:, 0:3] >= lo) & (g[:, 0:3] <= hi)
+    assert inside.any() and rate[:, 0:3].abs().max() > 0.1
+    torch.testing.assert_close(env.ref.joint_pos[:, neck], g[:, 0:3].clamp(lo, hi))
+    torch.testing.assert_close(env.ref.joint_vel[:, neck], torch.where(inside, rate[:, 0:3], 0.0))
+
+
 def test_the_critic_is_told_of_a_push_for_exactly_the_steps_it_acts(env):
     from olaf.terms.observations import external_force
 

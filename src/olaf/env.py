@@ -392,7 +392,8 @@ class OlafEnv:
         with timer("state"):
             self.read_state()
         with timer("reference"):
-            self.ref = self.reference(self.path_frame, self.commands.command, self.phase)
+            c = self.commands
+            self.ref = self.reference(self.path_frame, c.command, self.phase, g_rate=c.rate)
         with timer("terminations_rewards"):
             terminated, truncated = self.terminations.compute()
             # a diverged world's state is garbage: it ends, and its reward is 0, never NaN

@@ -49,6 +49,7 @@ class CommandManager:
         self.low, self.high = r[:, 0], r[:, 1]
         self.command = torch.zeros(num_envs, len(names), device=device)  # g_t
         self.target = torch.zeros(num_envs, len(names), device=device)  # what g_t moves to
+        self.rate = torch.zeros(num_envs, len(names), device=device)  # dg/dt over the last step
         self.time_left = torch.zeros(num_envs, device=device)
 
     @property
@@ -74,6 +75,7 @@ class CommandManager:
         """An episode's first command: g_t starts on it (nothing to move from)."""
         for x in (self.command, self.target):
             W.assign(x, env_ids, g)
+        W.assign(self.rate, env_ids, 0.0)
         W.assign(self.time_left, env_ids, hold)
 
     def step(self, dt: float) -> None:
@@ -83,8 +85,12 @@ class CommandManager:
         self.time_left -= dt
         self.sample(self.time_left <= 0)
         tau = self.cfg.smoothing_s
-        alpha = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
-        self.command += alpha * (self.target - self.command)
+        if tau > 0:  # (0: g_t jumps, and a jump has no rate the reference could follow)
+            move = (1.0 - math.exp(-dt / tau)) * (self.target - self.command)
+            torch.div(move, dt, out=self.rate)
+            self.command += move
+        else:
+            self.command.copy_(self.target)
 
     def set(self, env_ids, values: torch.Tensor) -> None:
         """Scripted commands (play, evaluation): g_t is these at once, held until told

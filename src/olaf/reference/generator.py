@@ -146,10 +146,19 @@ class _Generator:
             out[n] = (float(g[0]), float(g[-1]))
         return out
 
-    def _assemble(self, frame, v: torch.Tensor, cols, g: torch.Tensor, moving: bool) -> Reference:
+    def _assemble(
+        self, frame, v: torch.Tensor, cols, g: torch.Tensor, moving: bool, g_rate=None
+    ) -> Reference:
         n = v.shape[0]
         frame = frame.to(self.dtype, copy=True)  # its own copy: resets write the env's in place
-        neck = g[:, NECK].to(self.dtype).clamp(self.neck_low, self.neck_high)
+        g_neck = g[:, NECK].to(self.dtype)
+        neck = g_neck.clamp(self.neck_low, self.neck_high)
+        # the neck reference is g_t's neck targets, so its velocity is their rate (0 where
+        # clamped at a joint limit, or when g_t holds still: no rate given)
+        if g_rate is None:
+            neck_vel = torch.zeros_like(neck)
+        else:
+            neck_vel = torch.where(neck == g_neck, g_rate[:, NECK].to(self.dtype), 0.0)
         quat = quat_normalize(v[:, cols["torso_quat"]])
         torso_pos = v[:, cols["torso_pos"]]
         foot = v[:, cols["foot_pos"]].reshape(n, 2, 3)
@@ -167,7 +176,7 @@ class _Generator:
             torso_lin_vel=lin,
             torso_ang_vel=ang,
             joint_pos=torch.cat((v[:, cols["leg_pos"]], neck), 1),
-            joint_vel=torch.cat((leg_vel, torch.zeros_like(neck)), 1),
+            joint_vel=torch.cat((leg_vel, neck_vel), 1),
             contact=(v[:, cols["contact"]] > 0.5).to(self.dtype),
             foot_pos=foot,
             com=v[:, cols["com"]],
@@ -191,9 +200,12 @@ class WalkGenerator(_Generator):
         )
         self.period = lib.period  # s per gait cycle: phi advances by dt / period
 
-    def __call__(self, path_frame: torch.Tensor, g: torch.Tensor, phase: torch.Tensor) -> Reference:
+    def __call__(
+        self, path_frame: torch.Tensor, g: torch.Tensor, phase: torch.Tensor, g_rate=None
+    ) -> Reference:
+        """``g_rate``: dg/dt (N, 6), for the neck reference's velocity; None: g holds still."""
         v = self.interp(g[:, 3:6].to(self.dtype), phase.to(self.dtype))
-        return self._assemble(path_frame, v, self.cols, g, moving=True)
+        return self._assemble(path_frame, v, self.cols, g, moving=True, g_rate=g_rate)
 
 
 class StandGenerator(_Generator):
@@ -214,10 +226,15 @@ class StandGenerator(_Generator):
         self.period = lib.period  # unused by standing; kept so both generators look alike
 
     def __call__(
-        self, path_frame: torch.Tensor, g: torch.Tensor, phase: torch.Tensor | None = None
+        self,
+        path_frame: torch.Tensor,
+        g: torch.Tensor,
+        phase: torch.Tensor | None = None,
+        g_rate=None,
     ) -> Reference:
+        """``g_rate``: dg/dt (N, 7), for the neck reference's velocity; None: g holds still."""
         v = self.interp(g[:, 3:7].to(self.dtype))
-        return self._assemble(path_frame, v, self.cols, g, moving=False)
+        return self._assemble(path_frame, v, self.cols, g, moving=False, g_rate=g_rate)
 
 
 def build_generator(

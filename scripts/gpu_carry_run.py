@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     total = 0
     try:
         for run in args.runs:
-            dest = pack(run, args.dest)
+            dest = pack(run, args.dest.resolve())
             size = sum(f.stat().st_size for f in dest.rglob("*") if f.is_file())
             total += size
             print(f"{run} -> {dest.relative_to(ROOT)} ({size / 2**20:.1f} MiB)")

@@ -148,12 +148,6 @@ PY
     if [ -d .carry/runs ]; then
       mkdir -p runs && cp -rn .carry/runs/. runs/ 2>/dev/null; echo "train: carried runs unpacked"
     fi
-    # runs committed as warm starts (policies/training/runs, packed the same way; they travel
-    # with the tree), likewise never over the host's own
-    if [ -d policies/training/runs ]; then
-      mkdir -p runs && cp -rn policies/training/runs/. runs/ 2>/dev/null
-      echo "train: committed warm starts unpacked"
-    fi
     labels=()
     for spec in $tasks; do
       IFS=, read -r -a parts <<< "$spec"

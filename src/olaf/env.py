@@ -109,17 +109,14 @@ class Wrenches:
     def total(self, dt: float) -> torch.Tensor:
         """(N, bodies, 6) to apply during the next step; pushes expire after their duration."""
         w = self.disturbance.clone()
-        w[:, 0] += self.torso_push()
+        w[:, 0] = self.torso_upcoming()
         self.push_time_left -= dt
         return w
 
-    def torso_push(self) -> torch.Tensor:
-        """(N, 6) the push the next step applies to the torso (zero once it has expired)."""
-        return self.push * (self.push_time_left > 0).float()[:, None]
-
     def torso_upcoming(self) -> torch.Tensor:
-        """(N, 6) the torso's wrench during the next step: what the critic is told."""
-        return self.disturbance[:, 0] + self.torso_push()
+        """(N, 6) the torso's wrench during the next step (its push, zero once expired, on top
+        of its disturbance): what ``total`` applies and the critic is told."""
+        return self.disturbance[:, 0] + self.push * (self.push_time_left > 0).float()[:, None]
 
     def reset(self, env_ids) -> None:
         for x in (self.push, self.push_time_left, self.disturbance):

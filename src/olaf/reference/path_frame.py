@@ -127,21 +127,20 @@ def frame_quat(state: torch.Tensor) -> torch.Tensor:
     return quat_from_yaw(state[:, 2])
 
 
+def _origin(state: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
+    """The frames' origins (x, y, 0), shaped to add to or subtract from positions like ``like``
+    (N, ..., 3)."""
+    shape = (-1,) + (1,) * (like.dim() - 2) + (3,)
+    return torch.nn.functional.pad(state[:, :2], (0, 1)).view(shape)
+
+
 def pos_to_path(state: torch.Tensor, pos_w: torch.Tensor) -> torch.Tensor:
     """World positions (N, ..., 3) in the path frame (its origin is on the ground, z = 0)."""
-    shape = (-1,) + (1,) * (pos_w.dim() - 2)
-    rel = pos_w.clone()
-    rel[..., 0] -= state[:, 0].view(shape)
-    rel[..., 1] -= state[:, 1].view(shape)
-    return rotate_z(rel, -state[:, 2].view(shape))
+    return vec_to_path(state, pos_w - _origin(state, pos_w))
 
 
 def pos_to_world(state: torch.Tensor, pos_p: torch.Tensor) -> torch.Tensor:
-    shape = (-1,) + (1,) * (pos_p.dim() - 2)
-    out = rotate_z(pos_p, state[:, 2].view(shape))
-    out[..., 0] += state[:, 0].view(shape)
-    out[..., 1] += state[:, 1].view(shape)
-    return out
+    return vec_to_world(state, pos_p) + _origin(state, pos_p)
 
 
 def vec_to_path(state: torch.Tensor, vec_w: torch.Tensor) -> torch.Tensor:
@@ -176,9 +175,9 @@ def torso_in_path_frame(
     # one rotation by -yaw for the position and both velocities: the step reads them every step
     # (twice when worlds reset), and one rotation of three vectors is a third of the kernels
     given = {"lin_vel": lin_vel_w, "ang_vel": ang_vel_w}
-    vectors = {"pos": torso_pos - torch.nn.functional.pad(state[:, :2], (0, 1))}
+    vectors = {"pos": torso_pos - _origin(state, torso_pos)}
     vectors |= {name: v for name, v in given.items() if v is not None}
-    rotated = rotate_z(torch.stack(list(vectors.values()), 1), -state[:, 2:3])
+    rotated = vec_to_path(state, torch.stack(list(vectors.values()), 1))
     out = dict(zip(vectors, rotated.unbind(1), strict=True))
     out["quat"] = quat_to_path(state, torso_quat)
     return out

@@ -5,12 +5,13 @@
 Writes ``.carry/runs/<task>/<run>/`` for each: the run's config, logs and git record, and its
 newest checkpoint without the optimizer's moment estimates (Adam's two running averages, two
 thirds of a checkpoint: 14.4 MB becomes 4.8 MB), keeping the learning rate the adaptive schedule
-had reached. That way one call carries ``.whl2``, the runs, the reference library and the kernel
-cache (under the 64 MiB a call takes), so a fresh host trains in its second call instead of
-needing a third that the host may not stay up for. ``scripts/gpu_session.sh train`` copies
-``.carry/runs`` into ``runs/`` (never over a newer run the host already has) and ``RESUME=1``
-continues them. Adam re-estimates its moments from the first update on, as at the start of a
-run; the KL-adaptive learning rate absorbs the first larger steps.
+had reached. That way the training call carries the last ``.whl`` folder, the runs, the
+reference library and the kernel cache (under the 64 MiB a call takes), right after the calls
+that stash Warp's pieces, instead of needing one more that the host may not stay up for.
+``scripts/gpu_session.sh train`` copies ``.carry/runs`` into ``runs/`` (never over a newer run
+the host already has) and ``RESUME=1`` continues them. Adam re-estimates its moments from the
+first update on, as at the start of a run; the KL-adaptive learning rate absorbs the first larger
+steps.
 """
 
 from __future__ import annotations
@@ -65,7 +66,10 @@ def main(argv=None) -> int:
     except (FileNotFoundError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    print(f"carry .carry with .whl2 and the reference library: {total / 2**20:.1f} MiB of runs")
+    print(
+        f"carry .carry with the last .whl folder and the reference library: "
+        f"{total / 2**20:.1f} MiB of runs"
+    )
     return 0
 
 

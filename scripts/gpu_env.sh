@@ -1,17 +1,32 @@
 # Source on an offline GPU host (see ../shared/gpu/README.md): installs the carried MuJoCo-Warp,
 # Warp and rsl-rl wheels into /tmp/site once, then sets the environment for this shell.
-#   step 1 (carry .whl):  mkdir -p /root/stash && cp .whl/warp.tar.xz.part00 /root/stash/
-#   step 2 (carry .whl2, the reference cache and .wpcache): source scripts/gpu_env.sh && ...
+#   first calls (carry .whl, then .whl2, ...: all wheel folders but the last): bash scripts/gpu_stash.sh
+#   then (carry the last folder, the reference cache and .wpcache): source scripts/gpu_env.sh && ...
 S=/tmp/site
+# the last wheel folder (the one with the wheels) names Warp's pieces; the others were stashed
+last=$(ls -d .whl*/ 2>/dev/null | while read -r d; do [ -f "$d/warp.tar.xz.sha256" ] && echo "${d%/}"; done | tail -1)
 if [ ! -f "$S/.olaf_ready" ]; then
-  mkdir -p "$S"
-  if ! { cat /root/stash/warp.tar.xz.part* .whl2/warp.tar.xz.part* > /tmp/w.txz \
-         && echo "$(cat .whl2/warp.tar.xz.sha256)  /tmp/w.txz" | sha256sum -c --quiet \
-         && xz -dc -T0 /tmp/w.txz | tar -x -C "$S"; }; then
-    echo "gpu_env: the first warp piece is not stashed on this host: run step 1 again" >&2
+  if [ -z "$last" ]; then
+    echo "gpu_env: carry the last wheel folder (the one with warp.tar.xz.sha256) in this call" >&2
     return 3 2>/dev/null || exit 3
   fi
-  python3 -m pip install -q --no-index --no-deps --no-compile --target "$S" .whl2/*.whl \
+  mkdir -p "$S"
+  pieces=()
+  for name in $(cat "$last/warp.tar.xz.parts" 2>/dev/null || (cd "$last" && ls warp.tar.xz.part*)); do
+    if [ -f "$last/$name" ]; then pieces+=("$last/$name")
+    elif [ -f "/root/stash/$name" ]; then pieces+=("/root/stash/$name")
+    else
+      echo "gpu_env: $name is not stashed on this host (a fresh host, or a call missed): run the stash calls again" >&2
+      return 3 2>/dev/null || exit 3
+    fi
+  done
+  if ! { cat "${pieces[@]}" > /tmp/w.txz \
+         && echo "$(cat "$last/warp.tar.xz.sha256")  /tmp/w.txz" | sha256sum -c --quiet \
+         && xz -dc -T0 /tmp/w.txz | tar -x -C "$S"; }; then
+    echo "gpu_env: Warp's pieces do not add up (checksum): stash them again" >&2
+    return 3 2>/dev/null || exit 3
+  fi
+  python3 -m pip install -q --no-index --no-deps --no-compile --target "$S" "$last"/*.whl \
     || { echo "gpu_env: wheel install failed" >&2; return 4 2>/dev/null || exit 4; }
   touch "$S/.olaf_ready"
 fi

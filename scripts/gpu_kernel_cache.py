@@ -81,7 +81,8 @@ def main() -> int:
     mb = OUT.stat().st_size / 2**20
     print(
         f"[kernel cache] {OUT.relative_to(ROOT)}: {len(modules)} modules, {mb:.1f} MiB, "
-        f"{time.time() - t0:.0f} s; carry it with .whl2 (scripts/gpu_env.sh unpacks it)"
+        f"{time.time() - t0:.0f} s; carry it with the last .whl folder "
+        "(scripts/gpu_env.sh unpacks it)"
     )
     return 0
 

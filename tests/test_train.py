@@ -70,7 +70,16 @@ def test_two_iterations_make_a_complete_run_directory(tmp_path_factory, task):
     # Console: one compact line per iteration.
     for it in (1, 2):
         line = next(ln for ln in stdout.splitlines() if f"] it {it}/2 " in ln)
-        for field in ("steps/s", "return", "ep len", "track err", "deg", "neck max", "ETA"):
+        for field in (
+            "steps/s",
+            "return",
+            "ep len",
+            "track err",
+            "deg",
+            "vel err",
+            "neck max",
+            "ETA",
+        ):
             assert field in line, line
 
     # Tensorboard: rsl-rl's curves, the per-term episode rewards and terminations, ours.

@@ -115,6 +115,7 @@ class OlafLogger(Logger):
         if self.writer is not None:
             track = _mean_of(self.ep_extras, "Metrics/tracking_error_deg")
             neck = _mean_of(self.ep_extras, "Temperature/neck_max")
+            vel = _mean_of(self.ep_extras, "Metrics/velocity_error_mps")
             buf = io.StringIO()
             with contextlib.redirect_stdout(buf):
                 super().log(
@@ -135,6 +136,7 @@ class OlafLogger(Logger):
                     if self.length_buffer
                     else math.nan,
                     tracking_deg=track,
+                    velocity_err=vel,
                     neck_max=neck,
                     lr=stats_dict.get("Optimizer/learning_rate", math.nan),
                     eta_s=self.tot_time / done * (total_it - it - 1),
@@ -176,9 +178,21 @@ def _mean_of(extras: list[dict], key: str) -> float:
 
 
 def progress_line(
-    *, task, it, total, steps_per_s, mean_return, mean_length, tracking_deg, neck_max, lr, eta_s
+    *,
+    task,
+    it,
+    total,
+    steps_per_s,
+    mean_return,
+    mean_length,
+    tracking_deg,
+    neck_max,
+    lr,
+    eta_s,
+    velocity_err=math.nan,
 ):
-    """One line per iteration: what a person watching a run wants to see."""
+    """One line per iteration: what a person watching a run wants to see (the torso velocity
+    error says whether a walking policy walks: near the command's size while it stands)."""
 
     def num(x, spec):
         return "-" if x != x else format(x, spec)  # NaN: no episode finished yet
@@ -187,7 +201,8 @@ def progress_line(
     return (
         f"[{task}] it {it}/{total} | {steps_per_s:,.0f} steps/s | return {num(mean_return, '.2f')}"
         f" | ep len {num(mean_length, '.0f')} | track err {num(tracking_deg, '.2f')} deg"
-        f" | neck max {num(neck_max, '.1f')} C | lr {lr:.1e} | ETA {eta}"
+        f" | vel err {num(velocity_err, '.2f')} m/s | neck max {num(neck_max, '.1f')} C"
+        f" | lr {lr:.1e} | ETA {eta}"
     )
 
 

@@ -262,3 +262,16 @@ def test_checkpoint_of_the_other_task(tmp_path_factory):
     stand, _ = trained_run(tmp_path_factory, "olaf_stand")
     out = run("train.py", "task=olaf_walk", f"resume={stand}")
     assert_one_line_error(out, "trained on task 'olaf_stand', not 'olaf_walk'")
+
+
+def test_a_run_resumes_on_this_machine_not_on_the_device_it_was_started_on(tmp_path_factory):
+    # a run records its resolved device ("cpu" here); resumed on a GPU host it must go on there
+    from olaf.rl.train import resolve_configs
+
+    run_dir, _ = trained_run(tmp_path_factory, "olaf_stand")
+    stored = yaml.safe_load((run_dir / "config.yaml").read_text())
+    assert stored["train"]["device"] == "cpu" and stored["task"]["sim"]["device"] == "cpu"
+    task, train, _ = resolve_configs([f"resume={run_dir}"])
+    assert train.device == "auto" and task.sim.device == "auto"
+    task, train, _ = resolve_configs([f"resume={run_dir}", "device=cpu", "sim.device=cpu"])
+    assert train.device == "cpu" and task.sim.device == "cpu"

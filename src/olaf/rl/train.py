@@ -85,11 +85,20 @@ def resolve_configs(overrides: list[str]) -> tuple[TaskCfg, TrainCfg, tuple[Path
             "(drop task= to resume it)"
         )
     try:
-        train = apply_overrides(from_dict(TrainCfg, saved["train"]), train_ov)
-        task = apply_overrides(from_dict(TaskCfg, saved["task"]), task_ov)
+        train = apply_overrides(on_this_machine(from_dict(TrainCfg, saved["train"])), train_ov)
+        task = apply_overrides(on_this_machine(from_dict(TaskCfg, saved["task"])), task_ov)
     except ConfigError as e:
         raise ConfigError(f"config stored in {ckpt.name} does not fit this code: {e}") from None
     return task, dataclasses.replace(train, resume=str(ckpt)), (ckpt, data)
+
+
+def on_this_machine(cfg: TrainCfg | TaskCfg) -> TrainCfg | TaskCfg:
+    """A stored config with its device back at "auto": a run records the device it was started
+    on (a resolved "cpu" or "cuda:0"), but where it continues is this machine's, so a run begun
+    on a laptop goes on on the GPU (and back); ``device=`` / ``sim.device=`` still choose."""
+    if isinstance(cfg, TrainCfg):
+        return dataclasses.replace(cfg, device="auto")
+    return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, device="auto"))
 
 
 def new_run_dir(train: TrainCfg, task: str) -> Path:

@@ -323,3 +323,33 @@ def test_policy_observation_is_the_critics_plus_bounded_noise_then_scaled_and_cl
             assert diff == 0.0, name
     assert critic["joint_velocity"].abs().max() <= 0.05
     assert critic["joint_velocity"].abs().max() == 0.05  # random actions swing past 0.5 rad/s
+
+
+def _reward_per_step(env, actions_of, steps: int) -> tuple[float, int]:
+    total, falls = 0.0, 0
+    for _ in range(steps):
+        _, reward, terminated, _, _ = env.step(actions_of(env))
+        total += float(reward.mean())
+        falls += int(terminated.sum())
+    return total / steps, falls
+
+
+def test_following_the_walking_reference_pays_more_than_standing_still():
+    # The incentive to step at all: a robot that plays the walking reference into its PD (no
+    # balance learned) must earn more per step than one holding the standing pose while the
+    # path frame walks away, else PPO has no gradient toward stepping.
+    from olaf.eval.common import eval_task
+
+    fixed = dict(neck_pitch=0, neck_yaw=0, neck_roll=0, vx=0.3, vy=0, yaw_rate=0)
+    overrides = [f"commands.ranges.{k}=[{v},{v}]" for k, v in fixed.items()]
+    cfg = eval_task(load_task("olaf_walk", [*overrides, "commands.zero_probability=0.0"]), 10.0)
+    per_step = {}
+    for name, actions_of in {
+        "reference": lambda e: (e.ref.joint_pos - e.q_default) / e.action_scale,
+        "standing pose": lambda e: torch.zeros(e.num_envs, e.num_actions),
+    }.items():
+        env = OlafEnv(cfg, num_envs=8, device="cpu")
+        per_step[name] = _reward_per_step(env, actions_of, 40)
+    (ref, ref_falls), (still, _) = per_step["reference"], per_step["standing pose"]
+    assert ref_falls <= 1, per_step
+    assert ref > 1.2 * still, per_step

@@ -353,3 +353,11 @@ def test_following_the_walking_reference_pays_more_than_standing_still():
     (ref, ref_falls), (still, _) = per_step["reference"], per_step["standing pose"]
     assert ref_falls <= 1, per_step
     assert ref > 1.2 * still, per_step
+
+
+def test_the_first_observation_after_a_reset_shows_the_feet_the_start_stands_on(env):
+    env.reset_worlds(torch.arange(NUM))
+    assert torch.equal(env.state.foot_contact, env.ref.contact > 0.5)
+    env.step(torch.zeros(NUM, env.num_actions))
+    env.reset_worlds(torch.tensor([1]))  # by index, the other worlds keep their step's contacts
+    assert torch.equal(env.state.foot_contact[1], env.ref.contact[1] > 0.5)

@@ -568,6 +568,9 @@ class OlafEnv:
         W.assign(self._qd_prev, sel, qvel[:, self.backbone_dof_ids])
         before = getattr(self, "state", None)
         self.read_state()
+        # no substep has run since the reset cleared the simulator's contact flags: the start
+        # stands on the reference's feet, and that is what the first observation shows
+        W.assign(self.state.foot_contact, sel, ref.contact > 0.5)
         if before is not None:  # the other worlds keep this step's acceleration (not qd - qd = 0)
             W.assign(before.qdd, sel, W.take(self.state.qdd, sel))
             self.state.qdd = before.qdd

@@ -182,6 +182,14 @@ def test_window_mean_cancels_a_periodic_sway():
     assert not ok[65:101].any() and ok[:65].all() and ok[101:].all()
 
 
+def test_a_reset_after_a_fall_is_not_counted_as_a_push():
+    # time left of the push per step in one world: a push (0.1 s), expiry (below zero), a fall
+    # and its reset (back to 0), a second push
+    left = np.array([-1.0, 0.1, 0.08, 0.06, -0.5, -0.52, 0.0, -0.02, 0.1, 0.08])
+    before = np.concatenate([[-1.02], left[:-1]])
+    assert np.nonzero(metrics.push_starts(left, before))[0].tolist() == [1, 8]
+
+
 def test_push_survival_and_touchdowns():
     push = np.zeros((100, 2), bool)
     fell = np.zeros((100, 2), bool)

@@ -69,6 +69,13 @@ def velocity_tracking(
     }
 
 
+def push_starts(time_left, time_left_before):
+    """Where a push begins this step: its time left rose and is positive. The time left runs
+    on below zero after a push and a reset zeroes it, which is a rise but no push (counting it
+    would charge every fall to a push that never came)."""
+    return (time_left > time_left_before + 1e-6) & (time_left > 0)
+
+
 def push_survival(push_start: np.ndarray, fell: np.ndarray, window: int) -> dict:
     """A push is survived when the world does not fall within ``window`` steps after it starts.
     push_start, fell: (T, N) bool."""

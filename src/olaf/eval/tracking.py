@@ -119,7 +119,7 @@ def evaluate_pushes(policy: Policy, args) -> dict:
     def record(env, terminated, truncated):
         nonlocal prev
         left = env.wrenches.push_time_left
-        rec.add(push=left > prev + 1e-6, fell=terminated)
+        rec.add(push=metrics.push_starts(left, prev), fell=terminated)
         prev = left.clone()
 
     done, wall = rollout(

@@ -3,16 +3,18 @@
 #   first calls (carry .whl, then .whl2, ...: all wheel folders but the last): bash scripts/gpu_stash.sh
 #   then (carry the last folder, the reference cache and .wpcache): source scripts/gpu_env.sh && ...
 S=/tmp/site
-# the last wheel folder (the one with the wheels) names Warp's pieces; the others were stashed
-last=$(ls -d .whl*/ 2>/dev/null | while read -r d; do [ -f "$d/warp.tar.xz.sha256" ] && echo "${d%/}"; done | tail -1)
 if [ ! -f "$S/.olaf_ready" ]; then
+  # the last wheel folder (the one with the wheels) names Warp's pieces; the others were stashed
+  last=$(ls -d .whl*/ 2>/dev/null | while read -r d; do [ -f "$d/warp.tar.xz.sha256" ] && echo "${d%/}"; done | tail -1)
   if [ -z "$last" ]; then
     echo "gpu_env: carry the last wheel folder (the one with warp.tar.xz.sha256) in this call" >&2
     return 3 2>/dev/null || exit 3
   fi
   mkdir -p "$S"
   pieces=()
-  for name in $(cat "$last/warp.tar.xz.parts" 2>/dev/null || (cd "$last" && ls warp.tar.xz.part*)); do
+  # a folder made before the list existed: every piece carried here or stashed, in order
+  for name in $(cat "$last/warp.tar.xz.parts" 2>/dev/null \
+                || ls "$last" /root/stash 2>/dev/null | grep '^warp\.tar\.xz\.part' | sort -u); do
     if [ -f "$last/$name" ]; then pieces+=("$last/$name")
     elif [ -f "/root/stash/$name" ]; then pieces+=("/root/stash/$name")
     else

@@ -32,6 +32,9 @@ class PPOCfg:
     value_loss_coef: float = 1.0
     entropy_coef: float = 0.0  # BDX: none (rsl-rl's default would be 0.01)
     learning_rate: float = 1.0e-3  # initial; the adaptive schedule moves it
+    # None: the critic shares the actor's (scheduled) rate, as in rsl-rl; a number: the critic
+    # keeps that rate while the schedule moves the actor's (olaf.rl.ppo)
+    critic_learning_rate: float | None = None
     max_grad_norm: float = 1.0
     use_clipped_value_loss: bool = True
     schedule: Literal["adaptive", "fixed"] = "adaptive"
@@ -105,7 +108,7 @@ def rsl_rl_dict(cfg: TrainCfg) -> dict:
         return out
 
     return {
-        "algorithm": {"class_name": "PPO", **to_dict(cfg.ppo)},
+        "algorithm": {"class_name": "olaf.rl.ppo:OlafPPO", **to_dict(cfg.ppo)},
         "actor": model(cfg.actor, True),
         "critic": model(cfg.critic, False),
         # The asymmetric actor-critic: the actor sees the noisy policy group, the critic the

@@ -52,23 +52,24 @@ def test_a_shared_rate_adam_state_splits_into_actor_and_critic_with_its_moments(
         assert torch.equal(again.state[p]["exp_avg_sq"], shared.state[p]["exp_avg_sq"])
 
 
-def test_a_run_trained_with_the_shared_rate_resumes_with_a_critic_rate_and_back(
+def test_a_run_resumes_with_the_shared_rate_and_back_to_a_critic_rate_of_its_own(
     tmp_path_factory, tmp_path
 ):
-    src, _ = trained_run(tmp_path_factory, "olaf_stand")
+    src, _ = trained_run(tmp_path_factory, "olaf_stand")  # the default: a critic rate
     run_dir = tmp_path / src.name
     shutil.copytree(src, run_dir)
+
+    def groups(n: int) -> list[dict]:
+        data = torch.load(run_dir / f"model_{n}.pt", map_location="cpu", weights_only=False)
+        return data["optimizer_state_dict"]["param_groups"]
+
+    assert [len(g["params"]) for g in groups(2)] == [9, 8]  # actor (with its std), critic
+    assert groups(2)[1]["lr"] == 1e-4
     out = run("train.py", f"resume={run_dir}", "runner.max_iterations=3",
-              "ppo.critic_learning_rate=2e-4")  # fmt: skip
-    assert out.returncode == 0, out.stderr[-3000:]
-    data = torch.load(run_dir / "model_3.pt", map_location="cpu", weights_only=False)
-    groups = data["optimizer_state_dict"]["param_groups"]
-    assert [len(g["params"]) for g in groups] == [9, 8]  # actor (with its std), critic
-    assert groups[1]["lr"] == 2e-4 and groups[0]["lr"] <= 1e-3
-    assert data["infos"]["config"]["train"]["ppo"]["critic_learning_rate"] == 2e-4
-    # and back to the shared rate: the two groups merge again
-    out = run("train.py", f"resume={run_dir}", "runner.max_iterations=4",
               "ppo.critic_learning_rate=null")  # fmt: skip
     assert out.returncode == 0, out.stderr[-3000:]
-    data = torch.load(run_dir / "model_4.pt", map_location="cpu", weights_only=False)
-    assert len(data["optimizer_state_dict"]["param_groups"]) == 1
+    assert len(groups(3)) == 1  # rsl-rl's one group
+    out = run("train.py", f"resume={run_dir}", "runner.max_iterations=4",
+              "ppo.critic_learning_rate=2e-4")  # fmt: skip
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert [len(g["params"]) for g in groups(4)] == [9, 8] and groups(4)[1]["lr"] == 2e-4

@@ -3,7 +3,8 @@
 Defaults are the paper's and BDX's PPO settings (Olaf paper "Training": PPO, asymmetric
 actor-critic, three layers of 512 units; BDX Table IV: 24 steps per world and iteration,
 4 mini-batches, 5 epochs, clip 0.2, no entropy bonus, gamma 0.99, lambda 0.95, an adaptive
-learning rate with KL target 0.01, gradient norm 1.0). The paper trains 100k iterations with
+learning rate with KL target 0.01, gradient norm 1.0), the schedule moving the actor's rate
+while the critic keeps 1e-4 (``ppo.critic_learning_rate``). The paper trains 100k iterations with
 8192 worlds on one GPU; on a CPU the defaults shrink (``cpu_max_iterations``, the task's
 ``sim.num_envs_cpu``) so a laptop finishes in minutes.
 
@@ -32,9 +33,9 @@ class PPOCfg:
     value_loss_coef: float = 1.0
     entropy_coef: float = 0.0  # BDX: none (rsl-rl's default would be 0.01)
     learning_rate: float = 1.0e-3  # initial; the adaptive schedule moves it
-    # None: the critic shares the actor's (scheduled) rate, as in rsl-rl; a number: the critic
-    # keeps that rate while the schedule moves the actor's (olaf.rl.ppo)
-    critic_learning_rate: float | None = None
+    # The critic keeps this rate while the schedule moves the actor's (olaf.rl.ppo); None: it
+    # shares the actor's, as in rsl-rl (docs/training.md, "The critic's learning rate")
+    critic_learning_rate: float | None = 1.0e-4
     max_grad_norm: float = 1.0
     use_clipped_value_loss: bool = True
     schedule: Literal["adaptive", "fixed"] = "adaptive"

@@ -1,12 +1,12 @@
-"""rsl-rl's PPO, with the option of a critic learning rate of its own.
+"""rsl-rl's PPO, with a critic learning rate of its own (``ppo.critic_learning_rate``).
 
 rsl-rl steps actor and critic with one Adam, and its adaptive schedule sets that Adam's learning
 rate from the actor's KL divergence alone. With this task's small action noise (0.3 at the
-start, falling as it learns) the KL of even Adam's smallest steps stays above the 0.02 where the
-schedule divides, so the learning rate sits at the schedule's floor, 1e-5, from the first
-iteration, and the critic learns at that rate too (docs/training.md, "The critic's learning
-rate"). Given a critic rate, the critic keeps it while the schedule moves the actor's alone.
-Left unset (the default), this is rsl-rl's PPO unchanged.
+start, falling as it learns) the KL of even Adam's smallest steps can stay above the 0.02 where
+the schedule divides, so the rate sits at the schedule's floor, 1e-5 (on the CPU from the first
+iteration on), and the critic would learn at that rate too. Here the critic keeps its own rate
+while the schedule moves the actor's: measured in docs/training.md, "The critic's learning
+rate". ``critic_learning_rate=None`` is rsl-rl's PPO unchanged.
 """
 
 from __future__ import annotations

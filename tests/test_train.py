@@ -218,7 +218,10 @@ def test_wrong_type_names_key_and_type():
 @pytest.mark.parametrize(
     "override, needle",
     [
-        ("ppo.learnin_rate=1e-4", "unknown key 'ppo.learnin_rate' (did you mean: learning_rate"),
+        (
+            "ppo.learnin_rate=1e-4",
+            "unknown key 'ppo.learnin_rate' (did you mean: learning_rate, critic_learning_rate?)",
+        ),
         ("sed=3", "unknown key 'sed' (did you mean: seed?)"),  # neither a train nor a task key
         ("ppo.gamma=high", "'ppo.gamma' expects float"),
         ("runner.max_iterations=1.5", "'runner.max_iterations' expects int"),

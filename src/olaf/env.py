@@ -483,6 +483,18 @@ class OlafEnv:
         if self._step_graph is not None:
             self._step_graph.pin()  # a reset between replays: its state where the graph reads
 
+    def restart(self) -> dict[str, torch.Tensor]:
+        """Every world starts a new episode: the episode sums and the episode log start again,
+        and ``obs`` (its buffers kept, so a recorded step still reads them) shows the new
+        starts. Returns ``obs``."""
+        all_ids = torch.arange(self.num_envs, device=self.device)
+        self.rewards.reset(all_ids)
+        self.episode_log.clear()
+        self.reset_worlds(all_ids)
+        for k, v in self.observations.compute().items():
+            self.obs[k].copy_(v)
+        return self.obs
+
     def _reset(self, env_ids: torch.Tensor, inertia: bool) -> None:
         """``reset_worlds``' device work (what the step records), without host-side state."""
         sel = W.as_selection(env_ids, self.num_envs, self.device)

@@ -49,6 +49,12 @@ class EpisodeLog:
         self._head.copy_(torch.remainder(self._head + finished, self.size))
         self._filled.copy_(torch.clamp(self._filled + finished, max=self.size))
 
+    def clear(self) -> None:
+        """Forget every recorded episode (a restart of all worlds)."""
+        self._buffer.zero_()
+        self._head.zero_()
+        self._filled.zero_()
+
     def means(self) -> dict[str, torch.Tensor]:
         """Mean of each statistic over the last (up to ``size``) finished episodes; 0 before any
         has finished. Slots not yet written hold 0, so the sum runs over the whole ring."""

@@ -40,9 +40,8 @@ class OlafVectorEnv(VectorEnv):
     def reset(self, *, seed=None, options=None):
         if seed is not None:
             torch.manual_seed(seed)
-        self.env.reset_worlds(torch.arange(self.num_envs, device=self.env.device))
-        obs = self.env.observations.compute()
-        return obs["policy"], {"critic": obs["critic"]}
+        obs = self.env.restart()
+        return obs["policy"].clone(), {"critic": obs["critic"].clone()}
 
     def step(self, actions):
         a = torch.as_tensor(actions, dtype=torch.float32, device=self.env.device)

@@ -68,6 +68,20 @@ class RunnerCfg:
 
 
 @dataclass
+class PretrainCfg:
+    """Pretraining the actor on the animation reference before PPO (``olaf.rl.pretrain``):
+    DAgger rounds of regression of its mean onto the reference's PD targets. Off: the paper's
+    random start."""
+
+    enabled: bool = False
+    rounds: int = 4  # the first acts with the reference, the others with the actor
+    steps_per_round: int = 48  # policy steps in every world per round
+    gradient_steps: int = 500  # Adam steps per round, on all the rounds' data so far
+    batch_size: int = 4096
+    learning_rate: float = 1.0e-3
+
+
+@dataclass
 class TrainCfg:
     task: str = "olaf_walk"
     seed: int = 42  # rank r of a multi-GPU run uses seed + r (also for its worlds: sim.seed)
@@ -79,6 +93,7 @@ class TrainCfg:
     actor: ModelCfg = field(default_factory=ModelCfg)
     critic: ModelCfg = field(default_factory=ModelCfg)
     runner: RunnerCfg = field(default_factory=RunnerCfg)
+    pretrain: PretrainCfg = field(default_factory=PretrainCfg)
 
 
 GPU_MAX_ITERATIONS = 100_000  # paper: 100k iterations, about two days on one RTX 4090

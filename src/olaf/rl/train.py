@@ -2,9 +2,9 @@
 
 Keys of the train config (``olaf.train_cfg.TrainCfg``: ``task``, ``seed``, ``device``,
 ``run_name``, ``log_root``, ``resume`` and the sections ``ppo.``, ``actor.``, ``critic.``,
-``runner.``) go there; every other key addresses the task config (``sim.num_envs=64``,
-``rewards.impact_reduction.weight=0``). A resumed run starts from the configs stored with its
-checkpoint; the command line's keys apply on top.
+``runner.``, ``pretrain.``) go there; every other key addresses the task config
+(``sim.num_envs=64``, ``rewards.impact_reduction.weight=0``). A resumed run starts from the
+configs stored with its checkpoint; the command line's keys apply on top.
 """
 
 from __future__ import annotations
@@ -220,6 +220,13 @@ def main(argv: list[str]) -> int:
             print(
                 f"[{task_cfg.name}] resuming {resume[0]} after iteration {runner.iterations_done}"
             )
+    elif train.pretrain.enabled:
+        from olaf.rl.pretrain import pretrain_on_reference
+
+        stats = pretrain_on_reference(runner, train.pretrain, task_cfg.name, verbose=main_rank)
+        if main_rank:
+            print(stats.line(task_cfg.name), flush=True)
+            infos["pretrain"] = dataclasses.asdict(stats)
     if main_rank:  # written once a resumed checkpoint is known to fit
         save_yaml({"task": task_cfg, "train": train}, run_dir / "config.yaml")
     if main_rank:

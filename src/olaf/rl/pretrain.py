@@ -1,0 +1,128 @@
+"""Pretraining the actor on the animation reference (``pretrain.enabled=true``; off by default).
+
+Before PPO's first iteration the actor's mean is fitted by regression to the action that puts
+the PD targets on the reference, a*_t = (q̂_{t+1} - q_default) / action_scale, on the states it
+visits itself (DAgger, Ross et al. 2011): the first round acts with a*_t plus the actor's noise,
+each later round with the actor being fitted. The network, its inputs and its action space stay
+the paper's; only the starting weights differ. The idea: from random weights the first optimum
+of the imitation rewards is to stand and shuffle (docs/training.md, "The first H100 run"), and
+a policy that starts on the reference steps from the first iteration, leaving PPO the balance
+around it. The reference alone falls, though (it needs feedback: about 0.8 falls per
+world-second), and on the CPU it has not paid yet: docs/training.md, "Pretraining on the
+reference", has the measurement. An option to try on a GPU, not the paper's recipe.
+
+Only a fresh run pretrains (a resumed one has its weights). Everything runs on the training
+device in the training environment; the worlds start again afterwards, so that the first
+iteration's episodes are PPO's own.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict
+
+
+@dataclass
+class PretrainStats:
+    """What the pretraining did, for the console and the checkpoint's record."""
+
+    rounds: int
+    samples: int
+    rms_error_rad: float  # of the fitted PD targets against the reference, last round's data
+    fall_rate: float  # episodes that ended in a failure per world-second, last round
+    seconds: float
+
+    def line(self, task: str) -> str:
+        return (
+            f"[{task}] pretrained on the reference: {self.rounds} rounds, {self.samples:,} "
+            f"samples, PD targets {math.degrees(self.rms_error_rad):.2f} deg RMS from the "
+            f"reference, {self.fall_rate:.2f} falls per world-second ({self.seconds:.0f} s)"
+        )
+
+
+def reference_action(env) -> torch.Tensor:
+    """a* that puts the backbone's PD targets on the current reference pose, clipped as the
+    environment clips actions."""
+    a = (env.ref.joint_pos - env.q_default) / env.action_scale
+    return a.clamp(-env.cfg.actions.clip, env.cfg.actions.clip)
+
+
+def collect(vec_env, actor, steps: int, expert: bool, noise_std: float):
+    """``steps`` policy steps in every world; returns (actor observations, targets a*, falls).
+
+    The target of the observation at t is a* at t+1 (the first-order hold brings the PD
+    target to a_t at the end of the step, where the reference is at t+1). Pairs across a
+    reset are dropped: the reference after a reset belongs to the next episode."""
+    env = vec_env.env
+    obs_rows, targets = [], []
+    falls = torch.zeros((), device=env.device)
+    obs = vec_env.get_observations()
+    for _ in range(steps):
+        with torch.no_grad():
+            if expert:
+                a = reference_action(env) + noise_std * torch.randn_like(
+                    env.q_default.expand(env.num_envs, -1)
+                )
+            else:
+                a = actor(obs, stochastic_output=True)
+        policy_obs = obs["policy"]
+        obs, _, done, extras = vec_env.step(a)
+        keep = ~done
+        obs_rows.append(policy_obs[keep])
+        targets.append(reference_action(env)[keep])
+        falls += (done & ~extras["time_outs"]).sum()
+    return torch.cat(obs_rows), torch.cat(targets), float(falls)
+
+
+def fit(actor, obs: torch.Tensor, target: torch.Tensor, cfg) -> None:
+    """Regression of the actor's mean on the targets (MSE in action units), its MLP only: the
+    action noise stays where it was."""
+    opt = torch.optim.Adam(actor.mlp.parameters(), lr=cfg.learning_rate)
+    n = obs.shape[0]
+    for _ in range(cfg.gradient_steps):
+        idx = torch.randint(0, n, (min(cfg.batch_size, n),), device=obs.device)
+        mean = actor(TensorDict({"policy": obs[idx]}, batch_size=[len(idx)]))
+        loss = (mean - target[idx]).square().mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+
+def pretrain_on_reference(runner, cfg, task: str = "", verbose: bool = True) -> PretrainStats:
+    """Fit ``runner``'s actor to the reference by DAgger, then start every world again. (In a
+    multi-GPU run every rank fits its own; rsl-rl's first iteration broadcasts rank 0's.)"""
+    t0 = time.time()
+    vec_env = runner.env
+    env = vec_env.env
+    actor = runner.alg.get_policy()
+    noise = float(actor.distribution.std_param.detach().mean())  # the expert round's noise
+    obs_all, tgt_all = [], []
+    rms, fall_rate = math.nan, math.nan
+    for r in range(cfg.rounds):
+        obs, target, falls = collect(vec_env, actor, cfg.steps_per_round, r == 0, noise)
+        actor.update_normalization(TensorDict({"policy": obs}, batch_size=[obs.shape[0]]))
+        obs_all.append(obs)
+        tgt_all.append(target)
+        fall_rate = falls / (env.num_envs * cfg.steps_per_round * env.dt)
+        fit(actor, torch.cat(obs_all), torch.cat(tgt_all), cfg)
+        with torch.no_grad():
+            mean = actor(TensorDict({"policy": obs}, batch_size=[obs.shape[0]]))
+            rms = float(((mean - target) * env.action_scale).square().mean().sqrt())
+        if verbose:
+            print(
+                f"[{task}] pretraining round {r + 1}/{cfg.rounds}: {obs.shape[0]:,} samples, "
+                f"{math.degrees(rms):.2f} deg RMS, {fall_rate:.2f} falls per world-second",
+                flush=True,
+            )
+    env.restart()
+    return PretrainStats(
+        rounds=cfg.rounds,
+        samples=sum(o.shape[0] for o in obs_all),
+        rms_error_rad=rms,
+        fall_rate=fall_rate,
+        seconds=time.time() - t0,
+    )

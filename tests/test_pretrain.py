@@ -57,20 +57,78 @@ def test_the_pretrained_actor_puts_its_pd_targets_on_the_reference(runner):
     assert after < 0.4 * before and after < 6.0, (before, after)
 
 
+class Recording:
+    """The vec env as ``collect`` sees it, keeping what each step showed: the observation the
+    actor acted on, the worlds that ended, and the reference action right after the step."""
+
+    def __init__(self, vec_env):
+        self.inner, self.env, self.steps = vec_env, vec_env.env, []
+
+    def get_observations(self):
+        self.obs = self.inner.get_observations()
+        return self.obs
+
+    def step(self, action):
+        from olaf.rl.pretrain import reference_action
+
+        shown = self.obs["policy"].clone()
+        self.obs, reward, done, extras = self.inner.step(action)
+        self.steps.append((shown, done.clone(), reference_action(self.env).clone()))
+        return self.obs, reward, done, extras
+
+
+def test_each_observation_is_paired_with_the_next_steps_reference_and_resets_are_dropped(runner):
+    """The target of what the actor saw at t is the reference action at t+1, the pose the
+    first-order hold reaches at the end of the step; a world that reset in the step is left
+    out (its reference after the step is its next episode's). World 0 times out at step 3."""
+    from olaf.rl.pretrain import collect
+
+    env = runner.env.env
+    env.restart()
+    env.episode_step[0] = env.max_episode_steps - 3
+    rec = Recording(runner.env)
+    obs, target, _ = collect(rec, runner.alg.get_policy(), 6, expert=True, noise_std=0.0)
+    kept = [~done for _, done, _ in rec.steps]
+    assert not kept[2][0] and all(k[0] for i, k in enumerate(kept) if i != 2)
+    assert obs.shape[0] == sum(int(k.sum()) for k in kept) < 6 * NUM
+    shown = [o[k] for (o, _, _), k in zip(rec.steps, kept, strict=True)]
+    after = [a[k] for (_, _, a), k in zip(rec.steps, kept, strict=True)]
+    torch.testing.assert_close(obs, torch.cat(shown))
+    torch.testing.assert_close(target, torch.cat(after))
+    # and the reference does move between the observation's step and the target's
+    assert (rec.steps[1][2] - rec.steps[0][2]).abs().max() > 1e-3
+
+
 def test_after_pretraining_every_world_begins_a_fresh_episode(runner):
     """PPO's first iteration logs its own episodes: restart zeroes the episode sums, the episode
-    log and the step counters, and the observation shows the new starts in the same buffers."""
+    log and the step counters, and the observation shows the new starts; what the last step
+    returned stays as it was."""
     env = runner.env.env
-    for _ in range(3):
-        env.step(torch.zeros(NUM, env.num_actions))
-    buffers = {k: v.data_ptr() for k, v in env.obs.items()}
+    env.episode_step[:] = env.max_episode_steps - 1  # every episode ends in the next step
+    last, *_ = env.step(torch.zeros(NUM, env.num_actions))
+    env.step(torch.zeros(NUM, env.num_actions))
+    assert int(env.episode_log.filled) > 0 and (env.rewards.episode_sums != 0).any()
+    kept = {k: v.clone() for k, v in last.items()}
     obs = env.restart()
     assert (env.episode_step == 0).all()
     assert (env.rewards.episode_sums == 0).all()
     assert int(env.episode_log.filled) == 0
-    assert {k: v.data_ptr() for k, v in obs.items()} == buffers
+    assert obs is env.obs
+    for k in kept:
+        torch.testing.assert_close(last[k], kept[k])
     # the critic's group is noise free: computed again, it reads the same
     torch.testing.assert_close(obs["critic"], env.observations.compute()["critic"])
+
+
+@pytest.mark.parametrize(
+    "override", ["pretrain.rounds=0", "pretrain.batch_size=0", "pretrain.learning_rate=0"]
+)
+def test_a_pretraining_setting_out_of_range_is_a_config_error(override):
+    from olaf.config import ConfigError, apply_overrides
+    from olaf.train_cfg import TrainCfg
+
+    with pytest.raises(ConfigError, match=override.split("=")[0]):
+        apply_overrides(TrainCfg(), [override])
 
 
 def test_a_run_pretrains_when_asked_and_records_it(tmp_path):

@@ -485,14 +485,13 @@ class OlafEnv:
 
     def restart(self) -> dict[str, torch.Tensor]:
         """Every world starts a new episode: the episode sums and the episode log start again,
-        and ``obs`` (its buffers kept, so a recorded step still reads them) shows the new
-        starts. Returns ``obs``."""
+        and ``obs`` shows the new starts (new tensors: the last step's stay as they were; a
+        recorded step copies these into its buffers at its next replay). Returns ``obs``."""
         all_ids = torch.arange(self.num_envs, device=self.device)
         self.rewards.reset(all_ids)
         self.episode_log.clear()
         self.reset_worlds(all_ids)
-        for k, v in self.observations.compute().items():
-            self.obs[k].copy_(v)
+        self.obs = self.observations.compute()
         return self.obs
 
     def _reset(self, env_ids: torch.Tensor, inertia: bool) -> None:

@@ -41,7 +41,7 @@ class OlafVectorEnv(VectorEnv):
         if seed is not None:
             torch.manual_seed(seed)
         obs = self.env.restart()
-        return obs["policy"].clone(), {"critic": obs["critic"].clone()}
+        return obs["policy"], {"critic": obs["critic"]}
 
     def step(self, actions):
         a = torch.as_tensor(actions, dtype=torch.float32, device=self.env.device)

@@ -2,13 +2,14 @@
 
 Before PPO's first iteration the actor's mean is fitted by regression to the action that puts
 the PD targets on the reference, a*_t = (q̂_{t+1} - q_default) / action_scale, on the states it
-visits itself (DAgger, Ross et al. 2011): the first round acts with a*_t plus the actor's noise,
-each later round with the actor being fitted. The network, its inputs and its action space stay
-the paper's; only the starting weights differ. The idea: from random weights the first optimum
-of the imitation rewards is to stand and shuffle (docs/training.md, "The first H100 run"), and
-a policy that starts on the reference steps from the first iteration, leaving PPO the balance
-around it. The reference alone falls, though (it needs feedback: about 0.8 falls per
-world-second), and on the CPU it has not paid yet: docs/training.md, "Pretraining on the
+visits itself (DAgger, Ross et al. 2011): the first round acts with the reference's current
+targets plus the actor's noise (a step behind a*_t, close enough to visit the reference's
+states), each later round with the actor being fitted. The network, its inputs and its action
+space stay the paper's; only the starting weights differ. The idea: from random weights the
+first optimum of the imitation rewards is to stand and shuffle (docs/training.md, "The first
+H100 run"), and a policy that starts on the reference steps from the first iteration, leaving
+PPO the balance around it. The reference alone falls, though (it needs feedback: about 0.8 falls
+per world-second), and on the CPU it has not paid yet: docs/training.md, "Pretraining on the
 reference", has the measurement. An option to try on a GPU, not the paper's recipe.
 
 Only a fresh run pretrains (a resumed one has its weights). Everything runs on the training
@@ -32,15 +33,19 @@ class PretrainStats:
 
     rounds: int
     samples: int
-    rms_error_rad: float  # of the fitted PD targets against the reference, last round's data
-    fall_rate: float  # episodes that ended in a failure per world-second, last round
+    # the PD targets' RMS error against the reference's on the last round's states, which the
+    # actor fitted in the rounds before had not seen (held out), and after fitting them too
+    held_out_error_rad: float
+    fitted_error_rad: float
+    fall_rate: float  # episodes ended by a failure per world-second, last round
     seconds: float
 
     def line(self, task: str) -> str:
         return (
             f"[{task}] pretrained on the reference: {self.rounds} rounds, {self.samples:,} "
-            f"samples, PD targets {math.degrees(self.rms_error_rad):.2f} deg RMS from the "
-            f"reference, {self.fall_rate:.2f} falls per world-second ({self.seconds:.0f} s)"
+            f"samples; PD targets {math.degrees(self.held_out_error_rad):.2f} deg RMS from the "
+            f"reference on new states ({math.degrees(self.fitted_error_rad):.2f} fitted), "
+            f"{self.fall_rate:.2f} falls per world-second ({self.seconds:.0f} s)"
         )
 
 
@@ -92,37 +97,49 @@ def fit(actor, obs: torch.Tensor, target: torch.Tensor, cfg) -> None:
         opt.step()
 
 
+def target_error(actor, obs: torch.Tensor, target: torch.Tensor, scale: torch.Tensor) -> float:
+    """RMS (rad) of the actor's mean PD targets against the reference's."""
+    with torch.no_grad():
+        mean = actor(TensorDict({"policy": obs}, batch_size=[obs.shape[0]]))
+    return float(((mean - target) * scale).square().mean().sqrt())
+
+
 def pretrain_on_reference(runner, cfg, task: str = "", verbose: bool = True) -> PretrainStats:
     """Fit ``runner``'s actor to the reference by DAgger, then start every world again. (In a
     multi-GPU run every rank fits its own; rsl-rl's first iteration broadcasts rank 0's.)"""
     t0 = time.time()
     vec_env = runner.env
     env = vec_env.env
+    runner.alg.train_mode()  # the normalizer updates only in training mode
     actor = runner.alg.get_policy()
     noise = float(actor.distribution.std_param.detach().mean())  # the expert round's noise
     obs_all, tgt_all = [], []
-    rms, fall_rate = math.nan, math.nan
+    held_out = fitted = fall_rate = math.nan
     for r in range(cfg.rounds):
         obs, target, falls = collect(vec_env, actor, cfg.steps_per_round, r == 0, noise)
+        vec_env.check_health()  # an overflow here is pretraining's, not PPO's first iteration's
+        if obs.shape[0] == 0:
+            raise RuntimeError("pretraining: every world reset at every step, no samples")
         actor.update_normalization(TensorDict({"policy": obs}, batch_size=[obs.shape[0]]))
+        held_out = target_error(actor, obs, target, env.action_scale)
         obs_all.append(obs)
         tgt_all.append(target)
         fall_rate = falls / (env.num_envs * cfg.steps_per_round * env.dt)
         fit(actor, torch.cat(obs_all), torch.cat(tgt_all), cfg)
-        with torch.no_grad():
-            mean = actor(TensorDict({"policy": obs}, batch_size=[obs.shape[0]]))
-            rms = float(((mean - target) * env.action_scale).square().mean().sqrt())
+        fitted = target_error(actor, obs, target, env.action_scale)
         if verbose:
             print(
                 f"[{task}] pretraining round {r + 1}/{cfg.rounds}: {obs.shape[0]:,} samples, "
-                f"{math.degrees(rms):.2f} deg RMS, {fall_rate:.2f} falls per world-second",
+                f"{math.degrees(held_out):.2f} deg RMS before fitting them, "
+                f"{math.degrees(fitted):.2f} after, {fall_rate:.2f} falls per world-second",
                 flush=True,
             )
     env.restart()
     return PretrainStats(
         rounds=cfg.rounds,
         samples=sum(o.shape[0] for o in obs_all),
-        rms_error_rad=rms,
+        held_out_error_rad=held_out,
+        fitted_error_rad=fitted,
         fall_rate=fall_rate,
         seconds=time.time() - t0,
     )

@@ -215,3 +215,22 @@ def test_a_nan_in_the_recorded_step_fails_the_graph_check():
     assert not graph_verdict({**same, "qpos": float("nan")}, same)[0]
     assert not graph_verdict({**same, "reward": 2e-3}, same)[0]
     assert graph_verdict({**same, "reward": 2e-3}, {**same, "reward": 1e-3})[0]  # GPU noise
+
+
+def test_a_restart_of_every_world_reaches_the_recorded_step(twins):
+    """``OlafEnv.restart`` (after pretraining) hands the recorded step new starts: the steps
+    after it equal the eager environment's, restarted the same way."""
+    eager, pinned = twins
+    zero = torch.zeros(NUM, eager.num_actions)
+    for env in (eager, pinned):
+        torch.manual_seed(7)
+        env.restart()
+    for i in range(3):
+        torch.manual_seed(200 + i)
+        obs_e, rew_e, *_ = eager.step(zero)
+        torch.manual_seed(200 + i)
+        obs_p, rew_p, *_ = pinned.step(zero)
+        assert (pinned.episode_step == i + 1).all()
+        for group in obs_e:
+            torch.testing.assert_close(obs_p[group], obs_e[group], rtol=0, atol=0)
+        torch.testing.assert_close(rew_p, rew_e, rtol=0, atol=0)

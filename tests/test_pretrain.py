@@ -127,7 +127,8 @@ def test_a_pretraining_setting_out_of_range_is_a_config_error(override):
     from olaf.config import ConfigError, apply_overrides
     from olaf.train_cfg import TrainCfg
 
-    with pytest.raises(ConfigError, match=override.split("=")[0]):
+    section, key = override.split("=")[0].split(".")
+    with pytest.raises(ConfigError, match=f"'{section}': {key}="):
         apply_overrides(TrainCfg(), [override])
 
 

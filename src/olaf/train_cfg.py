@@ -83,9 +83,9 @@ class PretrainCfg:
     def __post_init__(self):
         for name in ("rounds", "steps_per_round", "gradient_steps", "batch_size"):
             if getattr(self, name) < 1:
-                raise ValueError(f"pretrain.{name}={getattr(self, name)}: expected at least 1")
+                raise ValueError(f"{name}={getattr(self, name)}: expected at least 1")
         if not self.learning_rate > 0:
-            raise ValueError(f"pretrain.learning_rate={self.learning_rate}: expected > 0")
+            raise ValueError(f"learning_rate={self.learning_rate}: expected > 0")
 
 
 @dataclass

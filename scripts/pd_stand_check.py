@@ -43,8 +43,7 @@ def first_fall_s(g: dict[str, float], seconds: float, worlds: int) -> float | No
     cfg = eval_task(load_task("olaf_stand", NO_START_NOISE + fixed), seconds)
     env = OlafEnv(cfg, num_envs=worlds, device="cpu")
     for i in range(int(seconds / env.dt)):
-        action = (env.ref.joint_pos - env.q_default) / env.action_scale
-        _, _, terminated, _, _ = env.step(action)
+        _, _, terminated, _, _ = env.step(env.reference_action())
         if terminated.any():
             return (i + 1) * env.dt
     return None

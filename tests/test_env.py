@@ -345,7 +345,7 @@ def test_following_the_walking_reference_pays_more_than_standing_still():
     cfg = eval_task(load_task("olaf_walk", [*overrides, "commands.zero_probability=0.0"]), 10.0)
     per_step = {}
     for name, actions_of in {
-        "reference": lambda e: (e.ref.joint_pos - e.q_default) / e.action_scale,
+        "reference": lambda e: e.reference_action(),
         "standing pose": lambda e: torch.zeros(e.num_envs, e.num_actions),
     }.items():
         env = OlafEnv(cfg, num_envs=8, device="cpu")

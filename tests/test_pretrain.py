@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 import torch
 
@@ -28,16 +30,11 @@ def runner(robot):
 
 def policy_error_deg(runner, steps: int = 16) -> float:
     """RMS of the actor's PD targets against the reference's on the states it visits itself."""
-    from olaf.rl.pretrain import collect
+    from olaf.rl.pretrain import collect, target_error
 
-    env = runner.env.env
     actor = runner.alg.get_policy()
     obs, target, _ = collect(runner.env, actor, steps, expert=False, noise_std=0.0)
-    with torch.no_grad():
-        from tensordict import TensorDict
-
-        mean = actor(TensorDict({"policy": obs}, batch_size=[obs.shape[0]]))
-    return float(((mean - target) * env.action_scale).square().mean().sqrt().rad2deg())
+    return math.degrees(target_error(actor, obs, target, runner.env.env.action_scale))
 
 
 def test_the_pretrained_actor_puts_its_pd_targets_on_the_reference(runner):
@@ -69,11 +66,9 @@ class Recording:
         return self.obs
 
     def step(self, action):
-        from olaf.rl.pretrain import reference_action
-
         shown = self.obs["policy"].clone()
         self.obs, reward, done, extras = self.inner.step(action)
-        self.steps.append((shown, done.clone(), reference_action(self.env).clone()))
+        self.steps.append((shown, done.clone(), self.env.reference_action().clone()))
         return self.obs, reward, done, extras
 
 

@@ -664,6 +664,12 @@ class OlafEnv:
         """Mean absolute backbone joint-tracking error per world (rad): the paper's metric."""
         return (self.state.q - self.ref.joint_pos).abs().mean(dim=1)
 
+    def reference_action(self) -> torch.Tensor:
+        """The action that puts the backbone's PD targets on the current reference pose,
+        clipped as ``step`` clips actions: the reference played into the PD, no feedback."""
+        a = (self.ref.joint_pos - self.q_default) / self.action_scale
+        return a.clamp(-self.cfg.actions.clip, self.cfg.actions.clip)
+
     def observation_dims(self) -> dict[str, int]:
         return self.observations.dims()
 

@@ -49,13 +49,6 @@ class PretrainStats:
         )
 
 
-def reference_action(env) -> torch.Tensor:
-    """a* that puts the backbone's PD targets on the current reference pose, clipped as the
-    environment clips actions."""
-    a = (env.ref.joint_pos - env.q_default) / env.action_scale
-    return a.clamp(-env.cfg.actions.clip, env.cfg.actions.clip)
-
-
 def collect(vec_env, actor, steps: int, expert: bool, noise_std: float):
     """``steps`` policy steps in every world; returns (actor observations, targets a*, falls).
 
@@ -69,16 +62,15 @@ def collect(vec_env, actor, steps: int, expert: bool, noise_std: float):
     for _ in range(steps):
         with torch.no_grad():
             if expert:
-                a = reference_action(env) + noise_std * torch.randn_like(
-                    env.q_default.expand(env.num_envs, -1)
-                )
+                a = env.reference_action()
+                a = a + noise_std * torch.randn_like(a)
             else:
                 a = actor(obs, stochastic_output=True)
         policy_obs = obs["policy"]
         obs, _, done, extras = vec_env.step(a)
         keep = ~done
         obs_rows.append(policy_obs[keep])
-        targets.append(reference_action(env)[keep])
+        targets.append(env.reference_action()[keep])
         falls += (done & ~extras["time_outs"]).sum()
     return torch.cat(obs_rows), torch.cat(targets), float(falls)
 

@@ -90,6 +90,14 @@ def test_a_shipped_policy_is_not_resumed_or_shipped_again_and_runs_in_the_runtim
     )  # fmt: skip
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
     assert "ran 0.20 s of show" in out.stdout and "no stand policy given" not in out.stderr
+    # the runtime runs exports, not checkpoints: given the shipped .pt it names the ONNX beside it
+    from olaf.runtime.policy import Policy, PolicyError
+
+    try:
+        Policy.load(files["policy"])
+        raise AssertionError("the runtime must not run a checkpoint")
+    except PolicyError as e:
+        assert "is a checkpoint" in str(e) and str(files[".onnx"]) in str(e)
 
 
 def test_a_task_name_is_not_shadowed_by_a_folder_without_checkpoints(tmp_path, monkeypatch):

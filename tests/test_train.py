@@ -163,11 +163,17 @@ def test_ctrl_c_saves_and_resume_continues_iteration_optimizer_normalizer(tmp_pa
     slim_dir.mkdir(parents=True)
     (slim_dir / "config.yaml").write_text((run_dir / "config.yaml").read_text())
     torch.save(without_optimizer_moments(after), slim_dir / f"model_{n + 1}.pt")
-    out = run("train.py", f"resume={slim_dir}", f"runner.max_iterations={n + 2}")
+    # (and on 2 worlds instead of 4, as a CPU start goes on at a GPU's world count)
+    out = run(
+        "train.py", f"resume={slim_dir}", f"runner.max_iterations={n + 2}", "sim.num_envs_cpu=2"
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     slim = load(slim_dir / f"model_{n + 2}.pt")
     assert steps(slim) == 5 * 4 and slim["iter"] == n + 1
-    assert int(slim["actor_state_dict"][key]) == int(after["actor_state_dict"][key]) + 4 * 24
+    assert int(slim["actor_state_dict"][key]) == int(after["actor_state_dict"][key]) + 2 * 24
+    # The record counts the environment steps of each session at its own world count.
+    assert after["infos"]["train_env_steps"] == (n + 1) * 4 * 24
+    assert slim["infos"]["train_env_steps"] == (n + 1) * 4 * 24 + 2 * 24
 
 
 def free_port() -> int:

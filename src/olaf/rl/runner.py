@@ -284,17 +284,33 @@ class OlafRunner(OnPolicyRunner):
         self.current_learning_iteration = int(data["iter"])
         self._wall_before = float(data["infos"].get("train_wall_s", 0.0))
         self._devices_before = list(data["infos"].get("train_devices", []))
+        self._iterations_before = int(data["iter"]) + 1
+        # a checkpoint from before the record counted steps: its iterations at its own worlds
+        self._steps_before = int(
+            data["infos"].get(
+                "train_env_steps",
+                self._iterations_before
+                * self.cfg["num_steps_per_env"]
+                * int(data["infos"].get("num_envs", self.env.num_envs)),
+            )
+        )
 
     def run_record(self) -> dict:
-        """Training wall time (resumes included) and the devices it ran on, for the record."""
+        """Training wall time and environment steps (resumes and all ranks included) and the
+        devices it ran on, for the record: a run may go on at other world counts (a CPU start
+        continued on a GPU) or on several GPUs, so steps are summed session by session."""
         dev = torch.device(self.device)
         name = torch.cuda.get_device_name(dev) if dev.type == "cuda" else "cpu"
         name = f"{self.gpu_world_size} x {name}" if self.gpu_world_size > 1 else name
         devices = getattr(self, "_devices_before", [])
         started = getattr(self, "_started", None)
         wall = getattr(self, "_wall_before", 0.0)
+        this_session = self.iterations_done - getattr(self, "_iterations_before", 0)
+        per_iteration = self.cfg["num_steps_per_env"] * self.env.num_envs * self.gpu_world_size
+        steps = this_session * per_iteration
         return {
             "train_wall_s": wall + (time.time() - started if started else 0.0),
+            "train_env_steps": getattr(self, "_steps_before", 0) + max(steps, 0),
             "train_devices": devices if devices[-1:] == [name] else [*devices, name],
         }
 

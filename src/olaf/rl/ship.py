@@ -108,10 +108,12 @@ def ship(
     iterations = int(data["iter"]) + 1
     train = infos["config"]["train"]
     num_envs = infos.get("num_envs", infos["config"]["task"]["sim"]["num_envs"])
+    steps_per_it = train["runner"]["num_steps_per_env"] * num_envs
     record = {
         "iterations": iterations,
-        "env_steps": iterations * train["runner"]["num_steps_per_env"] * num_envs,
-        "num_envs": num_envs,
+        # summed session by session (runner.run_record); older checkpoints: their last worlds
+        "env_steps": infos.get("train_env_steps", iterations * steps_per_it),
+        "num_envs": num_envs,  # per process, in the last session
         "gpu": gpu or " + ".join(infos.get("train_devices", [])),
         "wall_s": wall_s if wall_s is not None else infos.get("train_wall_s"),
         "run": run_dir.name,

@@ -130,6 +130,18 @@ class Policy:
         raise PolicyError(f"{path}: unknown policy format (expected .onnx or TorchScript .pt)")
 
 
+def _is_checkpoint(path: Path) -> bool:
+    """A training or shipped checkpoint (``torch.save`` of a dict with the actor's state),
+    which the runtime does not run: it runs exports, away from the training code."""
+    import torch
+
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception:  # not a torch file at all: the caller's error says so
+        return False
+    return isinstance(data, dict) and "actor_state_dict" in data
+
+
 def _sidecar_metadata(path: Path) -> dict | None:
     for p in (path.with_suffix(".json"), path.parent / "policy.json"):
         if p.exists():
@@ -154,6 +166,13 @@ class TorchScriptPolicy(Policy):
                 warnings.simplefilter("ignore", DeprecationWarning)
                 self.module = torch.jit.load(str(path), map_location="cpu", _extra_files=files)
         except RuntimeError as e:
+            if _is_checkpoint(path):
+                onnx = path.with_suffix(".onnx")
+                hint = f"{onnx}, shipped beside it" if onnx.exists() else "its export"
+                raise PolicyError(
+                    f"{path} is a checkpoint, not an exported policy: the runtime runs {hint} "
+                    f"(python play.py {path} --export-only writes one)"
+                ) from None
             raise PolicyError(f"{path}: not a TorchScript file ({str(e).splitlines()[0]})") from e
         self.module.eval()
         meta = json.loads(files[METADATA_FILE]) if files[METADATA_FILE] else _sidecar_metadata(path)

@@ -15,7 +15,7 @@ sim:
   decimation: 12        # 600 Hz physics, 50 Hz policy
   nconmax: null         # per-world contact / constraint buffers; null: sized from the model
   njmax: null           # (an overflow raises and names the setting to raise)
-  seed: 0
+  seed: 0               # train.py sets it from its seed (+ rank): sim.seed= matters outside training
   reset_by_mask: null   # null: by mask (no host sync) on CUDA, by index on the CPU
   compile: false        # torch.compile the managers and observations (docs/performance.md)
   cuda_graph: false     # replay the whole step as one CUDA graph (CUDA only; docs/performance.md)

@@ -1,7 +1,7 @@
 """Environment-step throughput against the physics limit, with a profile by stage.
 
     python -m olaf.bench.env                                   # CPU: 1, 16, 64 worlds
-    python -m olaf.bench.env --device cuda:0 --json runs/bench_env.json   # 1024, 4096, 8192
+    python -m olaf.bench.env --device cuda:0 --json docs/bench/env_cuda.json   # 1024, 4096, 8192
     python -m olaf.bench.env --tasks olaf_walk --worlds 64 sim.inertia_constants_every=0
 
 For each task and world count: the bare captured ``mjw.step`` rate (12 substeps, as in

@@ -2,7 +2,8 @@
 
     python -m olaf.bench.physics                       # CPU: 1, 16, 64 worlds, a few steps
     python -m olaf.bench.physics --device cuda:0       # GPU: 1024, 4096, 8192 worlds
-    python -m olaf.bench.physics --worlds 4096 --steps 500 --json runs/bench_physics.json
+    python -m olaf.bench.physics --device cuda:0 --json docs/bench/physics_cuda.json  # the table
+    python -m olaf.bench.report --update docs/performance.md    # refills docs/performance.md
 
 "bare" replays a graph of ``decimation`` plain ``mjw.step`` calls (plain launches with
 --no-graph); "full" is ``Simulator.step``: the same substeps plus the actuator pipeline, contact

@@ -1,6 +1,6 @@
 """``python -m olaf.eval <experiment> [checkpoint(s)] [options] [key=value ...]``
 
-Experiments (each prints a table, writes JSON, saves docs/figures/eval_<experiment>.png):
+Experiments (each prints a table, writes JSON, saves docs/figures/eval_<experiment, - as _>.png):
 
   tracking        CKPT [CKPT ...]       joint-tracking error, falls, velocity, pushes
   thermal-fit     [LOG.csv] [--demo]    fit (alpha, beta, T_ambient); validate on a 10 min log
@@ -50,7 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
         )
         mod.add_arguments(sp)
         sp.add_argument("--json", help="result file (default runs/eval/<experiment, - as _>.json)")
-        sp.add_argument("--figure", help="figure file (default docs/figures/eval_<name>.png)")
+        sp.add_argument(
+            "--figure", help="figure file (default docs/figures/eval_<experiment, - as _>.png)"
+        )
         sp.add_argument("--no-figure", action="store_true")
         if name != "thermal-fit":
             sp.add_argument("--device", default="cpu", help="cpu (default), cuda:0 or auto")

@@ -8,7 +8,8 @@ explicit Euler at the 50 Hz policy rate:
 Two least-squares fits of (alpha, beta, T_ambient) on that discretisation, from a log of torque
 and temperature (CSV: ``time_s, torque_Nm, temperature_C``; a real robot log works as is):
 
-- ``output`` (default): minimise sum_k (T_hat_k - T_k)^2 where T_hat runs the Euler recursion
+- ``output`` (reported first; ``--method both``, the default, also fits ``equation``):
+  minimise sum_k (T_hat_k - T_k)^2 where T_hat runs the Euler recursion
   from the log's first temperature (a nuisance parameter per continuous segment). Levenberg-
   Marquardt with exact forward sensitivities. This is the error the paper's validation measures
   (simulate from the measured start, compare), and it is immune to the sensor's quantisation.

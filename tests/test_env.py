@@ -361,3 +361,23 @@ def test_the_first_observation_after_a_reset_shows_the_feet_the_start_stands_on(
     env.step(torch.zeros(NUM, env.num_actions))
     env.reset_worlds(torch.tensor([1]))  # by index, the other worlds keep their step's contacts
     assert torch.equal(env.state.foot_contact[1], env.ref.contact[1] > 0.5)
+
+
+def test_after_a_reset_a_push_comes_within_its_interval_or_at_a_random_phase():
+    """Pushes every 12-15 s (BDX). With the per-episode clock an episode shorter than 12 s never
+    meets one; with ``reset_phase`` the first push after a reset lands anywhere in (0, 15) s."""
+    from types import SimpleNamespace
+
+    from olaf.managers.event import EventManager
+    from olaf.tasks import EventTermCfg
+
+    env = SimpleNamespace(num_envs=4096, device="cpu")
+    first = {}
+    for phase in (False, True):
+        push = EventTermCfg(mode="interval", interval_s=(12.0, 15.0), reset_phase=phase)
+        events = EventManager({"push_torso": push}, env)
+        events.reset_clocks(torch.arange(env.num_envs))
+        first[phase] = events._time_left[0]
+    assert first[False].min() >= 12.0 and first[False].max() <= 15.0
+    assert first[True].min() < 1.0 and first[True].max() > 14.0
+    assert 0.35 < (first[True] < 6.0).float().mean() < 0.45  # uniform on (0, 15)

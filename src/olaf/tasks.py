@@ -56,6 +56,11 @@ class EventTermCfg:
     func: str = ""
     mode: Literal["startup", "reset", "interval"] = "reset"
     interval_s: tuple[float, float] = (10.0, 15.0)  # interval mode: next event drawn uniformly
+    # interval mode, after a reset: false, the first event comes within interval_s, as every
+    # later one (Isaac Lab's per-episode clock); true, anywhere in (0, interval_s[1]), a random
+    # phase (as legged_gym's global push clock gives), so that episodes shorter than the
+    # interval meet it too
+    reset_phase: bool = False
     enabled: bool = True
     params: dict[str, Any] = field(default_factory=dict, metadata=OPEN)
 

@@ -13,12 +13,15 @@ class EventManager:
     def __init__(self, cfg: dict, env):
         self.env = env
         self._terms = {"startup": [], "reset": [], "interval": []}
+        self._first = []  # per interval term: the range of its first event after a reset
         for name, t in cfg.items():
             fn = resolve_term(event_terms, "event", name, t.func, t.params)
             if t.enabled:
                 self._terms[t.mode].append((name, fn, dict(t.params), t.interval_s))
+                if t.mode == "interval":
+                    self._first.append((0.0, t.interval_s[1]) if t.reset_phase else t.interval_s)
         n = env.num_envs
-        self._time_left = [self._draw(n, term[3]) for term in self._terms["interval"]]
+        self._time_left = [self._draw(n, first) for first in self._first]
 
     def _draw(self, n: int, interval) -> torch.Tensor:
         return W.uniform(n, interval, self.env.device)
@@ -46,5 +49,5 @@ class EventManager:
             W.assign(t, due, self._draw(t.shape[0], interval))
 
     def reset_clocks(self, env_ids: torch.Tensor) -> None:
-        for i, term in enumerate(self._terms["interval"]):
-            W.assign(self._time_left[i], env_ids, self._draw(W.count(env_ids), term[3]))
+        for i, first in enumerate(self._first):
+            W.assign(self._time_left[i], env_ids, self._draw(W.count(env_ids), first))

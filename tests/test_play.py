@@ -3,6 +3,7 @@ series to a rerun file, exports the policy; refuses checkpoints that do not fit.
 
 from __future__ import annotations
 
+import re
 import subprocess
 from collections import defaultdict
 from pathlib import Path
@@ -167,3 +168,18 @@ def test_play_refuses_missing_other_task_and_changed_layout(tmp_path_factory, tm
     assert_one_line_error(
         out, "different observation layout", "checkpoint", "environment neck_temperature[3]"
     )
+
+
+def test_the_shipped_standing_policy_stands_in_the_evaluation_setting():
+    """``--nominal``: no pushes, no randomization, the neck starting at 45 C (training starts
+    it at 45-88 C), and the shipped standing policy holds Olaf up."""
+    from olaf.paths import POLICY_DIR
+
+    if not (POLICY_DIR / "olaf_stand.pt").exists():
+        pytest.skip("no standing policy shipped")
+    out = run("play.py", "olaf_stand", "--nominal", "--seconds", "2", "--worlds", "2", "--no-rerun")
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
+    line = next(x for x in out.stdout.splitlines() if "s simulated in" in x)
+    assert "falls 0," in line, line
+    neck_max = float(re.search(r"neck max ([\d.]+) C", line).group(1))
+    assert neck_max < 55.0, line

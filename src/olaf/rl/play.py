@@ -71,6 +71,12 @@ def parse_args(argv: list[str]):
     p.add_argument(
         "--device", default="cpu", help="simulation device (default cpu; 'auto' for the GPU)"
     )
+    p.add_argument(
+        "--nominal",
+        action="store_true",
+        help="the evaluation setting (olaf.eval): nominal robot, no pushes or costume forces, "
+        "neck at 45 C; default: the training's randomization, pushes and hot starts",
+    )
     return p.parse_args(positional), overrides
 
 
@@ -149,6 +155,11 @@ def main(argv: list[str]) -> int:
 
     device = resolve_device(args.device)
     cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, device=device))
+    if args.nominal:
+        from olaf.eval.common import eval_task
+
+        # episodes outlast any play, as in the evaluation (a fall still restarts the world)
+        cfg = eval_task(cfg, seconds=args.seconds or 600.0, device=device, seed=cfg.sim.seed)
 
     import warp as wp
     from tensordict import TensorDict

@@ -156,6 +156,18 @@ def load_checkpoint(path: str | Path, map_location="cpu") -> tuple[Path, dict]:
     return ckpt, data
 
 
+def recorded_env_steps(data: dict) -> int:
+    """The environment steps a checkpoint's run took, all sessions and ranks: the run record's
+    count (``OlafRunner.run_record``) or, for a checkpoint written before the record kept one,
+    its iterations at the world count it was saved with."""
+    infos = data["infos"]
+    if "train_env_steps" in infos:
+        return int(infos["train_env_steps"])
+    cfg = infos["config"]
+    num_envs = int(infos.get("num_envs", cfg["task"]["sim"]["num_envs"]))
+    return (int(data["iter"]) + 1) * int(cfg["train"]["runner"]["num_steps_per_env"]) * num_envs
+
+
 def without_optimizer_moments(data: dict) -> dict:
     """A training checkpoint without the optimizer's per-parameter state (Adam's two running
     averages: two thirds of the file), its settings (the learning rate the adaptive schedule

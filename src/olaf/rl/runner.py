@@ -31,7 +31,7 @@ import torch.distributed as dist
 from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
-from olaf.rl.checkpoint import save_atomic
+from olaf.rl.checkpoint import recorded_env_steps, save_atomic
 from olaf.train_cfg import TrainCfg, rsl_rl_dict
 
 
@@ -285,15 +285,7 @@ class OlafRunner(OnPolicyRunner):
         self._wall_before = float(data["infos"].get("train_wall_s", 0.0))
         self._devices_before = list(data["infos"].get("train_devices", []))
         self._iterations_before = int(data["iter"]) + 1
-        # a checkpoint from before the record counted steps: its iterations at its own worlds
-        self._steps_before = int(
-            data["infos"].get(
-                "train_env_steps",
-                self._iterations_before
-                * self.cfg["num_steps_per_env"]
-                * int(data["infos"].get("num_envs", self.env.num_envs)),
-            )
-        )
+        self._steps_before = recorded_env_steps(data)
 
     def run_record(self) -> dict:
         """Training wall time and environment steps (resumes and all ranks included) and the
@@ -307,10 +299,9 @@ class OlafRunner(OnPolicyRunner):
         wall = getattr(self, "_wall_before", 0.0)
         this_session = self.iterations_done - getattr(self, "_iterations_before", 0)
         per_iteration = self.cfg["num_steps_per_env"] * self.env.num_envs * self.gpu_world_size
-        steps = this_session * per_iteration
         return {
             "train_wall_s": wall + (time.time() - started if started else 0.0),
-            "train_env_steps": getattr(self, "_steps_before", 0) + max(steps, 0),
+            "train_env_steps": getattr(self, "_steps_before", 0) + this_session * per_iteration,
             "train_devices": devices if devices[-1:] == [name] else [*devices, name],
         }
 

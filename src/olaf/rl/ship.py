@@ -27,7 +27,13 @@ os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 
 
 from olaf.paths import POLICY_DIR, REPO_ROOT
-from olaf.rl.checkpoint import CheckpointError, load_checkpoint, run_dir_of, save_atomic
+from olaf.rl.checkpoint import (
+    CheckpointError,
+    load_checkpoint,
+    recorded_env_steps,
+    run_dir_of,
+    save_atomic,
+)
 
 CURVE_TAGS = {  # tensorboard tag -> name in the curve file
     "Training/mean_reward": "mean_return",
@@ -106,13 +112,10 @@ def ship(
     run_dir = run_dir_of(ckpt)
     curve = read_curve(run_dir)
     iterations = int(data["iter"]) + 1
-    train = infos["config"]["train"]
     num_envs = infos.get("num_envs", infos["config"]["task"]["sim"]["num_envs"])
-    steps_per_it = train["runner"]["num_steps_per_env"] * num_envs
     record = {
         "iterations": iterations,
-        # summed session by session (runner.run_record); older checkpoints: their last worlds
-        "env_steps": infos.get("train_env_steps", iterations * steps_per_it),
+        "env_steps": recorded_env_steps(data),  # summed session by session
         "num_envs": num_envs,  # per process, in the last session
         "gpu": gpu or " + ".join(infos.get("train_devices", [])),
         "wall_s": wall_s if wall_s is not None else infos.get("train_wall_s"),

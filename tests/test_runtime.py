@@ -535,22 +535,25 @@ def test_cli_writes_a_rerun_recording(tmp_path):
     assert any(p.startswith("/world/robot/") for p in paths)
 
 
-@pytest.mark.slow
-def test_demo_show_runs_without_a_fall_on_trained_policies(robot):
-    """The issue's claim, for real policies: OLAF_POLICIES=stand.onnx:walk.onnx (exported by
-    olaf.rl.export). No harness, no stand-in."""
+def test_the_demo_show_walks_its_square_without_a_fall_on_the_shipped_policies(robot):
+    """The issue's claim, for trained policies: stand, talk, walk a square, turn, stop, wave, in
+    C MuJoCo from the shipped ONNX files (OLAF_POLICIES=stand.onnx:walk.onnx for others). No
+    harness, no stand-in; the torso travels the commanded path."""
     import os
 
-    from olaf.runtime.loop import Runtime
+    from olaf.paths import POLICY_DIR
+    from olaf.runtime.loop import Runtime, walked_distance
 
     paths = os.environ.get("OLAF_POLICIES")
-    if not paths:
-        pytest.skip("set OLAF_POLICIES=<stand policy>:<walk policy> (trained, exported)")
-    policies = {p.kind: p for p in map(Policy.load, paths.split(":"))}
+    shipped = [POLICY_DIR / f"olaf_{k}.onnx" for k in ("stand", "walk")]
+    files = paths.split(":") if paths else shipped
+    policies = {p.kind: p for p in map(Policy.load, files)}
     assert set(policies) == {"stand", "walk"}
     rt = Runtime(policies, source=ShowScript.load("demo"), robot=robot)
     s = rt.run()
     assert not s.fell and [k for _, k in s.switches] == ["walk", "stand"]
+    commanded, travelled = walked_distance(rt.log)
+    assert commanded > 3.0 and travelled > 0.8 * commanded
     assert s.real_time_factor > 1.0
 
 

@@ -1,8 +1,8 @@
-# The paper's kind of show: stand, talk, walk a square, turn, stop, wave (about 45 s).
+# The paper's kind of show: stand, talk, walk a square, turn, stop, wave (about 47 s).
 # Sides: 0.3 m/s forward (left stick y = 0.75) for ~3 s; corners: turn right in place at
 # 0.8 rad/s for 90 deg (stick x = 1 held 1.56 s, plus the 0.4 s ramps: 0.8 x 1.96 = pi/2).
 name: demo
-duration: 46.0
+duration: 47.5
 background: [breathing, eye_idle, arm_idle, neck_idle]
 script:
   - {time: 1.0, do: play, clip: hello}
@@ -32,8 +32,10 @@ script:
   # turn to face back the other way (left, 180 deg: stick x = -1 for 3.53 s + ramps)
   - {time: 29.0, do: stick, left: [-1.0, 0.0], ramp: 0.4}
   - {time: 32.53, do: stick, left: [0.0, 0.0], ramp: 0.4}
-  - {time: 33.5, do: stand}
-  - {time: 35.0, do: stick, right: [0.0, 0.3], ramp: 0.5}   # look up at the audience
-  - {time: 35.5, do: play, clip: wave}
-  - {time: 38.5, do: stick, right: [0.0, 0.0], ramp: 0.5}
-  - {time: 39.5, do: play, clip: hello}
+  # stop: step in place for 2 s before standing. The standing policy starts its episodes at
+  # rest, and switched to right after the turn (at 33.5 s) the shipped one fell 1.8 s later.
+  - {time: 35.0, do: stand}
+  - {time: 36.5, do: stick, right: [0.0, 0.3], ramp: 0.5}   # look up at the audience
+  - {time: 37.0, do: play, clip: wave}
+  - {time: 40.0, do: stick, right: [0.0, 0.0], ramp: 0.5}
+  - {time: 41.0, do: play, clip: hello}

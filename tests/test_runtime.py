@@ -541,12 +541,11 @@ def test_the_demo_show_walks_its_square_without_a_fall_on_the_shipped_policies(r
     harness, no stand-in; the torso travels the commanded path."""
     import os
 
-    from olaf.paths import POLICY_DIR
+    from olaf.runtime.__main__ import _shipped_onnx
     from olaf.runtime.loop import Runtime, walked_distance
 
     paths = os.environ.get("OLAF_POLICIES")
-    shipped = [POLICY_DIR / f"olaf_{k}.onnx" for k in ("stand", "walk")]
-    files = paths.split(":") if paths else shipped
+    files = paths.split(":") if paths else _shipped_onnx()  # as the CLI runs the demo
     policies = {p.kind: p for p in map(Policy.load, files)}
     assert set(policies) == {"stand", "walk"}
     rt = Runtime(policies, source=ShowScript.load("demo"), robot=robot)

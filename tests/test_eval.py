@@ -203,6 +203,14 @@ def test_push_survival_and_touchdowns():
     assert (t.tolist(), f.tolist()) == ([3], [0])
 
 
+def test_a_fall_is_charged_to_the_command_before_its_reset_redrew_it():
+    command = np.zeros((5, 2, 1))
+    command[:, 1, 0] = [0.1, 0.2, 0.3, -0.9, -0.9]  # world 1 falls at step 3 and is redrawn
+    fell = np.zeros((5, 2), bool)
+    fell[3, 1] = True
+    assert metrics.commands_at_falls(fell, command).tolist() == [[0.3]]
+
+
 def test_sound_level_is_ten_log_of_power():
     rng = np.random.default_rng(0)
     dv = rng.uniform(0, 0.1, size=(50, 3, 2))
@@ -343,6 +351,11 @@ def test_tracking_runs_end_to_end(tiny, tmp_path, capsys):
         assert run["pushes"]["pushes"] >= 2  # a push every 0.5-1 s over 3 s per world
         assert len(run["tracking"]["per_joint_deg"]) == 15
     assert "velocity" in walk and "velocity" not in stand
+    for run in (stand, walk):  # the tiny policies fall: each fall is charged to a command
+        fc = run["fall_commands"]
+        assert len(fc["values"]) == run["falls"] > 0
+        assert all(len(g) == len(fc["names"]) for g in fc["values"])
+    assert f"falls of {walk['policy']['label']}" in text
     assert r["runs"][0]["minutes_per_world"] == pytest.approx(0.05)
 
 

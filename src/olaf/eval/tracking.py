@@ -55,6 +55,7 @@ def evaluate(policy: Policy, args) -> dict:
                 "g_yaw": g[:, VELOCITY][:, 2],
             }
         rec.add(
+            g=env.commands.command,
             err=(s.q - env.ref.joint_pos).abs(),
             valid=~(terminated | truncated),
             fell=terminated,
@@ -78,6 +79,11 @@ def evaluate(policy: Policy, args) -> dict:
         "tracking_neck": metrics.tracking_error_stats(a["err"][..., idx.neck.cpu().numpy()], valid),
         "joint_names": list(env.robot.groups["backbone"]),
         "falls": int(a["fell"].sum()),
+        # where the falls come from: the command each fallen world was tracking
+        "fall_commands": {
+            "names": list(env.commands.names),
+            "values": metrics.commands_at_falls(a["fell"], a["g"]).round(4).tolist(),
+        },
         "neck_T_max_C": float(a["neck_T"].max()),
         "paper_deg": PAPER[env.kind],
     }
@@ -146,6 +152,8 @@ def run(args) -> dict:
     results = [evaluate(p, args) for p in policies]
     out = {"experiment": "tracking", "paper_deg": PAPER, "runs": results}
     print(table(out))
+    for line in fall_lines(out):
+        print(line)
     public = {
         **out,
         "runs": [{k: v for k, v in r.items() if not k.startswith("_")} for r in results],
@@ -199,6 +207,20 @@ def table(out: dict) -> str:
         rows,
         title="Tracking: mean ± std |q - q_hat| over backbone joints and time",
     )
+
+
+def fall_lines(out: dict, most: int = 8) -> list[str]:
+    """One line per fall (at most ``most`` per policy): the command it fell under."""
+    lines = []
+    for r in out["runs"]:
+        fc = r["fall_commands"]
+        if not fc["values"]:
+            continue
+        lines.append(f"falls of {r['policy']['label']}, at g = ({', '.join(fc['names'])}):")
+        lines += ["  " + ", ".join(f"{x:+.2f}" for x in g) for g in fc["values"][:most]]
+        if len(fc["values"]) > most:
+            lines.append(f"  ... {len(fc['values']) - most} more in the JSON (fall_commands)")
+    return lines
 
 
 def _floors(r: dict) -> str:

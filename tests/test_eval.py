@@ -398,6 +398,9 @@ def test_impact_runs_end_to_end(tiny, tmp_path):
     assert r["policies"]["baseline"]["impact_reduction_weight"] == 0.0
     for k in ("baseline", "impact"):
         assert math.isfinite(r[k]["sound_level_dB"])
+        # saturating each substep's acceleration can only lower the level, in both arms alike
+        assert r[k]["a_max_m_s2"] == 100.0
+        assert r[k]["sound_level_saturated_dB"] <= r[k]["sound_level_dB"] + 1e-9
     assert r["sound_drop_dB"] == pytest.approx(
         r["baseline"]["sound_level_dB"] - r["impact"]["sound_level_dB"]
     )

@@ -17,6 +17,11 @@ def walk_run(policy: Policy, args, seconds: float, reference_poses: bool = False
         raise ValueError(f"{policy.path} is a {policy.kind} policy; this experiment walks")
     env = policy.make_env(args.worlds, args.device, seconds=seconds, seed=args.seed)
     g = command_vector(env, vx=args.vx, vy=args.vy, yaw_rate=args.yaw_rate)
+    # Saturate as the impact reward does, also where it is off (its setup then never ran), so
+    # both arms of the impact experiment report what the reward sees on the same scale.
+    term = policy.cfg.rewards.get("impact_reduction")
+    a_max = float(term.params.get("a_max", 100.0)) if term is not None else 100.0
+    env.sim.set_impact_dv_max(a_max * env.sim.physics_dt)
     rec = Recorder()
     site_quat = env.foot_site_quat
 
@@ -31,6 +36,7 @@ def walk_run(policy: Policy, args, seconds: float, reference_poses: bool = False
             foot_z=s.foot_height,
             foot_vz=acc.foot_vz,
             foot_dvz_sq=acc.foot_dvz_sq,
+            foot_dvz_sq_clipped=acc.foot_dvz_sq_clipped,
             contact=s.foot_contact,
             ref_foot_z=env.ref.foot_pos_w[..., 2]
             - env.terrain.height_at(env.ref.foot_pos_w[..., :2]),
@@ -54,6 +60,7 @@ def walk_run(policy: Policy, args, seconds: float, reference_poses: bool = False
         "dt": env.dt,
         "substeps": env.cfg.sim.decimation,
         "period_s": float(env.reference.period),
+        "a_max": a_max,
         "wall_s": wall,
         "steps": done,
         "worlds": env.num_envs,

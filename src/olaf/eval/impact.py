@@ -33,6 +33,12 @@ def analyse(a: dict, bins: int) -> dict:
         "sound_level_dB": metrics.impact_sound_level_db(
             a["foot_dvz_sq"], a["contact"], valid, info["dt"], info["substeps"]
         ),
+        # the same, each substep's acceleration saturated at the reward's a_max: what the
+        # reward sees; where it sits well below the proxy, spikes the reward cannot feel dominate
+        "sound_level_saturated_dB": metrics.impact_sound_level_db(
+            a["foot_dvz_sq_clipped"], a["contact"], valid, info["dt"], info["substeps"]
+        ),
+        "a_max_m_s2": info["a_max"],
         "falls": int(a["fell"].sum()),
         "peak_swing_vz_down_m_s": float(-np.nanmin(profile(a, "foot_vz", LEFT, bins)[1])),
         **{k: info[k] for k in ("wall_s", "steps", "worlds", "command", "period_s")},
@@ -85,11 +91,12 @@ def table(out: dict) -> str:
                 td["speed_p95_m_s"],
                 td["impact_dv_mean_m_s"],
                 r["sound_level_dB"],
+                r["sound_level_saturated_dB"],
                 r["falls"],
             ]
         )
     rows.append(
-        ["reference", "", "", out["impact"]["reference_touchdown_speed_m_s"], "", "", "", ""]
+        ["reference", "", "", out["impact"]["reference_touchdown_speed_m_s"], "", "", "", "", ""]
     )
     text = format_table(
         [
@@ -100,6 +107,7 @@ def table(out: dict) -> str:
             "p95",
             "impact dv (m/s)",
             "sound proxy (dB re 1 m²/s⁴)",
+            f"saturated at {out['impact']['a_max_m_s2']:g} m/s² (dB)",
             "falls",
         ],
         rows,

@@ -208,7 +208,9 @@ def test_a_fall_is_charged_to_the_command_before_its_reset_redrew_it():
     command[:, 1, 0] = [0.1, 0.2, 0.3, -0.9, -0.9]  # world 1 falls at step 3 and is redrawn
     fell = np.zeros((5, 2), bool)
     fell[3, 1] = True
-    assert metrics.commands_at_falls(fell, command).tolist() == [[0.3]]
+    fell[0, 0] = True  # world 0 falls in the first step: the command it started with
+    before = np.array([[0.5], [0.0]])
+    assert metrics.commands_at_falls(fell, command, before).tolist() == [[0.5], [0.3]]
 
 
 def test_sound_level_is_ten_log_of_power():
@@ -393,14 +395,15 @@ def test_impact_runs_end_to_end(tiny, tmp_path):
         "--worlds",
         2,
         *outputs(tmp_path, "im"),
+        "rewards.impact_reduction.params.a_max=0.5",  # far below any touchdown's acceleration
     )
     check_outputs(tmp_path, "im")
     assert r["policies"]["baseline"]["impact_reduction_weight"] == 0.0
     for k in ("baseline", "impact"):
         assert math.isfinite(r[k]["sound_level_dB"])
-        # saturating each substep's acceleration can only lower the level, in both arms alike
-        assert r[k]["a_max_m_s2"] == 100.0
-        assert r[k]["sound_level_saturated_dB"] <= r[k]["sound_level_dB"] + 1e-9
+        # both arms saturate at the reward's a_max, the ablation too (its reward never set it)
+        assert r[k]["a_max_m_s2"] == 0.5
+        assert r[k]["sound_level_saturated_dB"] < r[k]["sound_level_dB"] - 1.0
     assert r["sound_drop_dB"] == pytest.approx(
         r["baseline"]["sound_level_dB"] - r["impact"]["sound_level_dB"]
     )

@@ -95,12 +95,14 @@ def push_survival(push_start: np.ndarray, fell: np.ndarray, window: int) -> dict
     }
 
 
-def commands_at_falls(fell: np.ndarray, command: np.ndarray) -> np.ndarray:
+def commands_at_falls(fell: np.ndarray, command: np.ndarray, before: np.ndarray) -> np.ndarray:
     """The command g_t each world was tracking when it fell, one row per fall. fell: (T, N)
-    bool; command: (T, N, D) recorded after each step. The row is the step before the fall
-    because the fall's reset draws the world a new command within the same step."""
+    bool; command: (T, N, D) recorded after each step; before: (N, D), the command before the
+    first step. The row is the step before the fall's because the fall's reset draws the world
+    a new command within the same step."""
     t, n = np.nonzero(fell)
-    return command[np.maximum(t - 1, 0), n]
+    tracked = np.concatenate([before[None], command[:-1]])
+    return tracked[t, n]
 
 
 # ---------------------------------------------------------------------------------------------

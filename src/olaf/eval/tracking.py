@@ -63,6 +63,7 @@ def evaluate(policy: Policy, args) -> dict:
             **extra,
         )
 
+    g_before = env.commands.command.cpu().numpy().copy()
     done, wall = rollout(env, policy, steps, command, record, name=f"tracking {policy.label}")
     a = rec.arrays()
     valid = a["valid"]
@@ -82,7 +83,7 @@ def evaluate(policy: Policy, args) -> dict:
         # where the falls come from: the command each fallen world was tracking
         "fall_commands": {
             "names": list(env.commands.names),
-            "values": metrics.commands_at_falls(a["fell"], a["g"]).round(4).tolist(),
+            "values": metrics.commands_at_falls(a["fell"], a["g"], g_before).round(4).tolist(),
         },
         "neck_T_max_C": float(a["neck_T"].max()),
         "paper_deg": PAPER[env.kind],

@@ -7,6 +7,7 @@ import numpy as np
 from olaf.eval import metrics
 from olaf.eval.common import Policy, Recorder, command_vector, rollout
 from olaf.rotations import quat_mul
+from olaf.terms.rewards import IMPACT_A_MAX, impact_reduction
 
 
 def walk_run(policy: Policy, args, seconds: float, reference_poses: bool = False) -> dict:
@@ -17,11 +18,12 @@ def walk_run(policy: Policy, args, seconds: float, reference_poses: bool = False
         raise ValueError(f"{policy.path} is a {policy.kind} policy; this experiment walks")
     env = policy.make_env(args.worlds, args.device, seconds=seconds, seed=args.seed)
     g = command_vector(env, vx=args.vx, vy=args.vy, yaw_rate=args.yaw_rate)
-    # Saturate as the impact reward does, also where it is off (its setup then never ran), so
-    # both arms of the impact experiment report what the reward sees on the same scale.
+    # Saturate as the impact reward does, by its own setup, also where its weight is 0 (the
+    # reward manager then never ran it), so both arms of the impact experiment report what the
+    # reward sees on the same scale.
     term = policy.cfg.rewards.get("impact_reduction")
-    a_max = float(term.params.get("a_max", 100.0)) if term is not None else 100.0
-    env.sim.set_impact_dv_max(a_max * env.sim.physics_dt)
+    impact = {"a_max": IMPACT_A_MAX, **(term.params if term is not None else {})}
+    impact_reduction.setup(env, **impact)
     rec = Recorder()
     site_quat = env.foot_site_quat
 
@@ -60,7 +62,7 @@ def walk_run(policy: Policy, args, seconds: float, reference_poses: bool = False
         "dt": env.dt,
         "substeps": env.cfg.sim.decimation,
         "period_s": float(env.reference.period),
-        "a_max": a_max,
+        "a_max": float(impact["a_max"]),
         "wall_s": wall,
         "steps": done,
         "worlds": env.num_envs,

@@ -198,7 +198,10 @@ def foot_foot_collision(env) -> torch.Tensor:
 # Impact reduction
 
 
-def impact_reduction(env, a_max: float = 100.0) -> torch.Tensor:
+IMPACT_A_MAX = 100.0  # m/s^2: impact_reduction's saturation where a config gives none
+
+
+def impact_reduction(env, a_max: float = IMPACT_A_MAX) -> torch.Tensor:
     """-sum over feet of min(dv_z^2, dv_max^2) (Table II), with dv_z read as the sole's vertical
     velocity *rate* between consecutive simulation steps: -sum over feet of the mean over the
     step's substeps k of min(a_k^2, a_max^2), a_k = dv_k / dt (m/s^2).
@@ -216,7 +219,7 @@ def impact_reduction(env, a_max: float = 100.0) -> torch.Tensor:
     return -torch.sum(env.state.foot_dvz_sq_clipped, dim=-1) / per_step
 
 
-def _impact_reduction_setup(env, a_max: float = 100.0) -> None:
+def _impact_reduction_setup(env, a_max: float = IMPACT_A_MAX) -> None:
     env.sim.set_impact_dv_max(a_max * env.sim.physics_dt)
 
 

@@ -51,15 +51,20 @@ def actor_only(data: dict) -> dict:
     return {k: data[k] for k in keep if k in data}
 
 
-def read_curve(run_dir: Path) -> dict[str, list]:
-    """{name: [[iteration, value], ...]} from the run's tensorboard event files."""
+def read_curve(run_dir: Path, last_iteration: int | None = None) -> dict[str, list]:
+    """{name: [[iteration, value], ...]} from the run's tensorboard event files, up to and
+    including ``last_iteration`` (a run trained on past the checkpoint it ships)."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     acc = EventAccumulator(str(run_dir), size_guidance={"scalars": 0})
     acc.Reload()
     tags = set(acc.Tags().get("scalars", []))
     return {
-        name: [[int(e.step), float(e.value)] for e in acc.Scalars(tag)]
+        name: [
+            [int(e.step), float(e.value)]
+            for e in acc.Scalars(tag)
+            if last_iteration is None or e.step <= last_iteration
+        ]
         for tag, name in CURVE_TAGS.items()
         if tag in tags
     }
@@ -110,7 +115,7 @@ def ship(
         )
     task = infos["task"]
     run_dir = run_dir_of(ckpt)
-    curve = read_curve(run_dir)
+    curve = read_curve(run_dir, last_iteration=int(data["iter"]))
     iterations = int(data["iter"]) + 1
     num_envs = infos.get("num_envs", infos["config"]["task"]["sim"]["num_envs"])
     record = {

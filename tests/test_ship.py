@@ -47,7 +47,7 @@ def test_shipped_policy_is_the_actor_only_and_its_onnx_matches(tmp_path_factory,
 def test_shipping_an_earlier_checkpoint_stops_its_learning_curve_there(tmp_path_factory, tmp_path):
     # A run trained on past the checkpoint chosen for shipping: the curve is the shipped policy's.
     from olaf.rl.checkpoint import load_checkpoint
-    from olaf.rl.ship import ship
+    from olaf.rl.ship import read_curve, ship
 
     run_dir, _ = trained_run(tmp_path_factory, "olaf_walk")
     earlier = min(run_dir.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
@@ -55,7 +55,9 @@ def test_shipping_an_earlier_checkpoint_stops_its_learning_curve_there(tmp_path_
     files = ship(earlier, out_dir=tmp_path / "policies")
     curve = json.loads(files["curve"].read_text())
     steps = [it for it, _ in curve["tracking_error_deg"]]
-    assert steps and steps[-1] == int(data["iter"]) < 1  # the full run's curve reaches 1
+    assert steps and steps[-1] == int(data["iter"])
+    assert read_curve(run_dir)["tracking_error_deg"][-1][0] > steps[-1]  # the run went on
+    assert all(v[-1][0] <= steps[-1] for k, v in curve.items() if k != "training")
     assert curve["training"]["checkpoint"] == earlier.name
 
 

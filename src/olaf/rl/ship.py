@@ -10,8 +10,8 @@ Writes, under ``policies/`` (``--out``):
   in) and its metadata, checked against the torch actor (TorchScript is one
   ``python play.py policies/<task>.pt --export-only`` away; it is not shipped, to keep the
   repository small);
-- ``docs/figures/learning_curve_<task>.png`` (``--figures``) from the run's tensorboard log, and
-  the curve's numbers as ``<task>_curve.json`` beside the policy.
+- ``docs/figures/learning_curve_<task>.png`` (``--figures``) from the run's tensorboard log up to
+  the shipped checkpoint, and the curve's numbers as ``<task>_curve.json`` beside the policy.
 """
 
 from __future__ import annotations

@@ -247,9 +247,7 @@ def main(argv: list[str]) -> int:
             )
             print(f"[{task_cfg.name}] all {dist_info.world_size} ranks {state}")
     if main_rank:
-        ckpt = max(
-            run_dir.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]), default=None
-        )
+        ckpt = newest_checkpoint(run_dir)
         verb = "stopped" if outcome == "stopped" else "finished"
         print(
             f"[{task_cfg.name}] {verb} after iteration {runner.iterations_done}/{iterations} "

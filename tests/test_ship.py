@@ -50,7 +50,7 @@ def test_shipping_an_earlier_checkpoint_stops_its_learning_curve_there(tmp_path_
     from olaf.rl.ship import read_curve, ship
 
     run_dir, _ = trained_run(tmp_path_factory, "olaf_walk")
-    earlier = min(run_dir.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    earlier = run_dir / "model_1.pt"  # the first of the fixture's two checkpoints
     _, data = load_checkpoint(earlier)
     files = ship(earlier, out_dir=tmp_path / "policies")
     curve = json.loads(files["curve"].read_text())

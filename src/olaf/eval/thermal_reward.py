@@ -286,9 +286,12 @@ def plot(out: dict, series: dict, path):
         ax[3].set_ylabel("°C")
         ax[3].set_xlabel("time (min)")
         ax3 = ax[3].twinx()
-        ax3.plot(tm, s["err_neck"], color="tab:green", lw=0.7)
+        ax3.plot(tm, s["err_neck"], color="tab:green", lw=0.7, label="neck error (rad)")
         ax3.set_ylabel("neck err (rad)", color="tab:green")
-        ax[3].legend(fontsize=8, loc="lower right")
+        # on the twin axes, which are drawn over the first, and between the curves: the
+        # temperature levels off high on its axis, the error stays low on its own
+        handles = ax[3].get_legend_handles_labels()[0] + ax3.get_legend_handles_labels()[0]
+        ax3.legend(handles=handles, fontsize=8, loc="center right")
         ax[3].set_title("Long run with the thermal reward", fontsize=9)
     return report.save_figure(fig, path, "thermal_reward")
 

@@ -7,6 +7,7 @@ Experiments (each prints a table, writes JSON, saves docs/figures/eval_<experime
   thermal-reward  BASELINE THERMAL      neck temperature with and without the thermal reward
   impact          BASELINE IMPACT       foot velocity, touchdown speed, sound proxy (dB)
   heel-toe        FLAT HEEL_TOE         tracking and foot pitch, flat-foot vs heel-toe reference
+  thermal-tradeoff [--discounts ...]    no policy: the level the discounted thermal reward implies
 
 ``key=value`` arguments override the task config stored in every checkpoint (as play.py).
 ``python -m olaf.eval <experiment> --help`` lists an experiment's options.
@@ -26,6 +27,7 @@ EXPERIMENTS = {  # name: (module, one line)
     "thermal-reward": ("olaf.eval.thermal_reward", "neck temperature with/without the reward"),
     "impact": ("olaf.eval.impact", "swing profiles, touchdown speed, sound proxy"),
     "heel-toe": ("olaf.eval.heel_toe", "flat-foot vs heel-toe: tracking, sole pitch"),
+    "thermal-tradeoff": ("olaf.eval.thermal_tradeoff", "the level the thermal reward implies"),
 }
 
 
@@ -54,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
             "--figure", help="figure file (default docs/figures/eval_<experiment, - as _>.png)"
         )
         sp.add_argument("--no-figure", action="store_true")
-        if name != "thermal-fit":
+        if name not in ("thermal-fit", "thermal-tradeoff"):  # no policy is run
             sp.add_argument("--device", default="cpu", help="cpu (default), cuda:0 or auto")
             sp.add_argument("--seed", type=int, default=0)
         sp.set_defaults(module=module)

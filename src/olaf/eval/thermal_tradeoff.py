@@ -120,15 +120,25 @@ def predicted_level(model: dict, kappa: float) -> dict:
 
 def build_model(cfg, robot, pitch: float, max_offset: float = 0.7, step: float = 1e-3) -> dict:
     """What the trade needs from a task config and the robot."""
+    import inspect
+
+    from olaf.terms.rewards import neck_temperature
+
     rewards = cfg.rewards
     term = rewards["neck_temperature"]
+    # The term's own defaults where the task does not set them.
+    params = {
+        k: v.default
+        for k, v in inspect.signature(neck_temperature).parameters.items()
+        if v.default is not inspect.Parameter.empty
+    } | dict(term.params)
     neck = robot.actuator_params("neck")
     i = robot.groups["neck"].index("neck_pitch")
     offsets = np.arange(0.0, max_offset + 0.5 * step, step)
     return {
         "weight": float(term.weight),
-        "T_max": float(term.params.get("t_max", cfg.thermal.T_max)),
-        "gamma_T": float(term.params.get("gamma", 0.312)),
+        "T_max": float(params["t_max"]),
+        "gamma_T": float(params["gamma"]),
         "tracking_weight": float(rewards["neck_joint_position"].weight),
         "clip": tuple(float(c) for c in cfg.thermal.clip),
         "thermal": {k: float(neck[f"thermal_{k}"][i]) for k in ("alpha", "beta", "T_ambient")},
@@ -154,12 +164,28 @@ def tradeoff(model: dict, discounts) -> list[dict]:
     return rows
 
 
+def discount_list(text: str) -> list[float]:
+    """``--discounts 0.99,0.995``: each in (0, 1]."""
+    import argparse
+
+    try:
+        out = [float(g) for g in text.split(",") if g.strip()]
+        for g in out:
+            discount_rate(g, 1.0)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: comma-separated discounts in (0, 1] ({e})"
+        ) from None
+    return out
+
+
 def add_arguments(p) -> None:
     p.add_argument("--task", default="olaf_stand", help="task whose rewards weigh the trade")
     p.add_argument("--pitch", type=float, default=-0.7, help="neck pitch command (rad)")
     p.add_argument(
         "--discounts",
-        default=",".join(str(g) for g in DEFAULT_DISCOUNTS),
+        type=discount_list,
+        default=list(DEFAULT_DISCOUNTS),
         help="PPO discounts to tabulate, comma-separated (1.0: the steady state)",
     )
 
@@ -233,7 +259,6 @@ def run(args) -> dict:
     from olaf.robot import load_robot
     from olaf.tasks import load_task
 
-    discounts = [float(g) for g in str(args.discounts).split(",") if g.strip()]
     cfg = load_task(args.task, args.overrides)
     if "neck_temperature" not in cfg.rewards or "neck_joint_position" not in cfg.rewards:
         raise ValueError(f"task {args.task!r} lacks neck_temperature or neck_joint_position")
@@ -252,7 +277,7 @@ def run(args) -> dict:
         "level_no_reward_C": float(
             steady_temperature(model["tau"][0] ** 2, th["alpha"], th["beta"], th["T_ambient"])
         ),
-        "rows": tradeoff(model, discounts),
+        "rows": tradeoff(model, args.discounts),
     }
     print(table(result))
     report.write_json(result, args.json)

@@ -16,20 +16,19 @@ import numpy as np
 import pytest
 import torch
 
+from olaf.eval import thermal_fit as tf
 from olaf.eval import thermal_tradeoff as tt
 from olaf.terms.rewards import thermal_cbf_penalty
 
 ALPHA, BETA, T_AMB, GAMMA_T, T_MAX, W = 0.038, 0.377, 43.94, 0.312, 80.0, 2.0  # Table I
+PLANT = tf.ThermalParams(ALPHA, BETA, T_AMB)
 DT = 0.02
 
 
 def discounted_penalty(tau_sq: float, T0: float, discount: float, steps: int = 40_000) -> float:
     """sum_k discount^k dt w |CBF violation_k|, tau^2 held from T0: the reward code's penalty."""
-    T = np.empty(steps)
-    T[0] = T0
-    for k in range(steps - 1):
-        T[k + 1] = T[k] + DT * (-ALPHA * (T[k] - T_AMB) + BETA * tau_sq)
-    rate = -ALPHA * (T - T_AMB) + BETA * tau_sq
+    T = tf.euler_simulate(PLANT, np.full(steps, tau_sq), T0, DT)
+    rate = PLANT.rate(T, tau_sq)
     pen = -thermal_cbf_penalty(
         torch.tensor(T)[:, None], torch.tensor(rate)[:, None], T_MAX, GAMMA_T
     ).numpy()
@@ -45,17 +44,17 @@ def test_the_charge_is_the_discounted_cbf_penalty_of_a_sustained_torque_change(d
     )
     sustained_second = DT / (1.0 - discount)  # the discounted weight of a held unit, in s
     kappa = tt.discount_rate(discount, DT)
-    charge = tt.torque_charge(W, ALPHA, BETA, GAMMA_T, kappa)
+    charge = tt.torque_charge(W, PLANT, GAMMA_T, kappa)
     assert saved / (delta * sustained_second) == pytest.approx(charge, rel=0.02)
 
 
 def test_the_charge_runs_from_myopic_to_the_steady_state():
-    myopic = tt.torque_charge(W, ALPHA, BETA, GAMMA_T, math.inf)
-    steady = tt.torque_charge(W, ALPHA, BETA, GAMMA_T, 0.0)
+    myopic = tt.torque_charge(W, PLANT, GAMMA_T, math.inf)
+    steady = tt.torque_charge(W, PLANT, GAMMA_T, 0.0)
     assert myopic == pytest.approx(W * BETA)
     assert steady == pytest.approx(W * BETA * GAMMA_T / ALPHA)
     charges = [
-        tt.torque_charge(W, ALPHA, BETA, GAMMA_T, tt.discount_rate(g, DT))
+        tt.torque_charge(W, PLANT, GAMMA_T, tt.discount_rate(g, DT))
         for g in (0.9, 0.98, 0.99, 0.995, 0.999, 1.0)
     ]
     assert myopic < charges[0] and np.all(np.diff(charges) > 0) and charges[-1] == steady
@@ -79,7 +78,7 @@ def test_the_head_needs_less_torque_as_it_drops_from_looking_up(stand_model):
 def test_without_the_reward_the_head_tracks_and_heats_to_the_poses_steady_state(stand_model):
     model = dict(stand_model, weight=0.0)
     r = tt.predicted_level(model, tt.discount_rate(0.99, DT))
-    level = tt.steady_temperature(stand_model["tau"][0] ** 2, ALPHA, BETA, T_AMB)
+    level = PLANT.steady_state(stand_model["tau"][0] ** 2)
     assert r["offset_rad"] == 0.0 and r["level_C"] == pytest.approx(level) and level > 120.0
 
 

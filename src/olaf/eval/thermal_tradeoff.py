@@ -29,8 +29,11 @@ level is the hottest a policy that optimises its reward should settle at.
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
 
 import numpy as np
+
+from olaf.eval.thermal_fit import ThermalParams
 
 DEFAULT_DISCOUNTS = (0.98, 0.99, 0.995, 0.998, 0.999, 1.0)
 
@@ -42,7 +45,7 @@ def discount_rate(gamma: float, dt: float) -> float:
     return -math.log(gamma) / dt
 
 
-def torque_charge(weight: float, alpha: float, beta: float, gamma_T: float, kappa: float) -> float:
+def torque_charge(weight: float, plant: ThermalParams, gamma_T: float, kappa: float) -> float:
     """Discounted thermal-CBF cost of a sustained unit of tau^2, per sustained second.
 
     The immediate term w beta, plus the temperature term w (gamma_T - alpha) dT, where dT follows
@@ -50,8 +53,8 @@ def torque_charge(weight: float, alpha: float, beta: float, gamma_T: float, kapp
     second's weight). kappa = inf is the myopic charge.
     """
     if math.isinf(kappa):
-        return weight * beta
-    return weight * beta * (1.0 + (gamma_T - alpha) / (alpha + kappa))
+        return weight * plant.beta
+    return weight * plant.beta * (1.0 + (gamma_T - plant.alpha) / (plant.alpha + kappa))
 
 
 def holding_torque(robot, offsets: np.ndarray, pitch: float, key: str = "look_up") -> np.ndarray:
@@ -75,10 +78,6 @@ def holding_torque(robot, offsets: np.ndarray, pitch: float, key: str = "look_up
     return out
 
 
-def steady_temperature(tau_sq, alpha: float, beta: float, T_ambient: float):
-    return T_ambient + beta / alpha * tau_sq
-
-
 def best_trade(offsets, tau, tracking_weight: float, charge: float) -> int:
     """Index of the offset that minimises w_q eps^2 + c tau(eps)^2."""
     return int(np.argmin(tracking_weight * offsets**2 + charge * tau**2))
@@ -86,25 +85,25 @@ def best_trade(offsets, tau, tracking_weight: float, charge: float) -> int:
 
 def predicted_level(model: dict, kappa: float) -> dict:
     """The model's level at discount rate ``kappa`` (see the module's docstring)."""
-    th, off, tau = model["thermal"], model["offsets"], model["tau"]
+    plant, off, tau = model["thermal"], model["offsets"], model["tau"]
     T_max, clip_hi = model["T_max"], model["clip"][1]
 
     def at(charge):
         i = best_trade(off, tau, model["tracking_weight"], charge)
-        return i, float(steady_temperature(tau[i] ** 2, th["alpha"], th["beta"], th["T_ambient"]))
+        return i, float(plant.steady_state(tau[i] ** 2))
 
-    c_band = torque_charge(model["weight"], th["alpha"], th["beta"], model["gamma_T"], kappa)
+    c_band = torque_charge(model["weight"], plant, model["gamma_T"], kappa)
     c = c_band
     i, T = at(c)
     regime = "in the band"
     if T > clip_hi:
         # Above the clip the temperature term is flat: only the immediate charge is left.
-        c = torque_charge(model["weight"], th["alpha"], th["beta"], model["gamma_T"], math.inf)
+        c = torque_charge(model["weight"], plant, model["gamma_T"], math.inf)
         i, T = at(c)
         regime = "above the clip"
     elif T < T_max:
         # Nothing is charged below T_max: the policy tracks more until the level reaches it.
-        hot = steady_temperature(tau**2, th["alpha"], th["beta"], th["T_ambient"]) >= T_max
+        hot = plant.steady_state(tau**2) >= T_max
         i = int(np.flatnonzero(hot)[-1]) if hot.any() else len(off) - 1
         T = T_max
         regime = "at T_max"
@@ -141,7 +140,9 @@ def build_model(cfg, robot, pitch: float, max_offset: float = 0.7, step: float =
         "gamma_T": float(params["gamma"]),
         "tracking_weight": float(rewards["neck_joint_position"].weight),
         "clip": tuple(float(c) for c in cfg.thermal.clip),
-        "thermal": {k: float(neck[f"thermal_{k}"][i]) for k in ("alpha", "beta", "T_ambient")},
+        "thermal": ThermalParams(
+            *(float(neck[f"thermal_{k}"][i]) for k in ("alpha", "beta", "T_ambient"))
+        ),
         "dt": float(robot.model.opt.timestep * cfg.sim.decimation),
         "pitch": pitch,
         "offsets": offsets,
@@ -226,6 +227,7 @@ def table(result: dict) -> str:
 
 def plot(result: dict, path):
     from olaf.eval import report
+    from olaf.eval.thermal_reward import PAPER
 
     plt = report.pyplot()
     m = result["model"]
@@ -237,7 +239,8 @@ def plot(result: dict, path):
     ax.axhline(myopic, color="tab:red", ls=":", label=f"myopic ({myopic:.1f} C)")
     ax.axhline(m["T_max"], color="k", ls="--", lw=1, label=f"T_max {m['T_max']:g} C")
     ax.axhspan(m["clip"][1], max(myopic, m["clip"][1]) + 3, color="0.9", label="above the clip")
-    ax.axhline(77.3, color="tab:green", lw=1, label="paper, 1 h: 77.3 C")
+    paper = PAPER["hour_final_minute_T_C"]
+    ax.axhline(paper, color="tab:green", lw=1, label=f"paper, 1 h: {paper:g} C")
     for r, x in zip(rows, h, strict=True):
         label = "steady" if r["discount"] == 1.0 else f"{r['discount']:g}"
         ax.annotate(label, (x, r["level_C"]), textcoords="offset points", xytext=(4, 6))
@@ -263,20 +266,18 @@ def run(args) -> dict:
     if "neck_temperature" not in cfg.rewards or "neck_joint_position" not in cfg.rewards:
         raise ValueError(f"task {args.task!r} lacks neck_temperature or neck_joint_position")
     model = build_model(cfg, load_robot(), args.pitch)
-    th = model["thermal"]
     every = slice(None, None, 10)  # the torque curve at 0.01 rad in the JSON
     result = {
         "experiment": "thermal-tradeoff",
         "task": cfg.name,
         "overrides": list(args.overrides),
         "model": {
-            **{k: v for k, v in model.items() if k not in ("offsets", "tau")},
+            **{k: v for k, v in model.items() if k not in ("offsets", "tau", "thermal")},
+            "thermal": asdict(model["thermal"]),
             "tau_at_pitch": float(model["tau"][0]),
             "torque_curve": {"offset_rad": model["offsets"][every], "tau": model["tau"][every]},
         },
-        "level_no_reward_C": float(
-            steady_temperature(model["tau"][0] ** 2, th["alpha"], th["beta"], th["T_ambient"])
-        ),
+        "level_no_reward_C": float(model["thermal"].steady_state(model["tau"][0] ** 2)),
         "rows": tradeoff(model, args.discounts),
     }
     print(table(result))

@@ -157,7 +157,11 @@ PY
       # A carried runs/<task>/<run>/ (RESUME=1) continues where the last session stopped.
       prev=$(run_of "$task" "$rn")
       args=(task="$task")
-      [ -n "${RESUME:-}" ] && [ -n "$prev" ] && args=(resume="$prev")
+      if [ -n "${RESUME:-}" ]; then
+        # said aloud: a device call is too dear to find out afterwards that it started over
+        if [ -n "$prev" ]; then args=(resume="$prev"); echo "train: $label resumes $prev"
+        else echo "train: RESUME=1 but no runs/$task/<timestamp>${rn:+_$rn}/ here: $label starts from scratch"; fi
+      fi
       # SIGINT is the trainer's Ctrl-C: it finishes the iteration, saves a checkpoint, exits 0.
       # (-k: a trainer that does not stop within a minute of the signal is killed)
       ( timeout -s INT -k 60 "$secs" python3 train.py "${args[@]}" "${extra[@]}" "$@" \

@@ -1,7 +1,7 @@
 """End-to-end PPO throughput: collection and learning of full training iterations.
 
     python -m olaf.bench.train                                  # CPU: 1, 16 and 64 worlds
-    python -m olaf.bench.train --device cuda:0 --json docs/bench/train_cuda.json   # 1024 .. 8192
+    python -m olaf.bench.train --device cuda:0 --json docs/bench/train_cuda_sizes.json  # 1024..8192
 
 Each row builds the task's environment and the training runner exactly as ``train.py`` does
 (same networks, PPO settings and logging to a scratch run directory), runs ``--warmup``

@@ -381,3 +381,66 @@ def test_after_a_reset_a_push_comes_within_its_interval_or_at_a_random_phase():
     assert first[False].min() >= 12.0 and first[False].max() <= 15.0
     assert first[True].min() < 1.0 and first[True].max() > 14.0
     assert 0.35 < (first[True] < 6.0).float().mean() < 0.45  # uniform on (0, 15)
+
+
+def test_the_thermal_cbf_sees_table_is_rate_at_the_clipped_temperature(env):
+    """dT/dt for the reward comes from Table I's model (not a world's randomized plant) at the
+    temperature clipped to 70-85 degC, with the step's mean tau^2: a neck hotter than the clip is
+    charged as if at 85 degC, one cooler as if at 70."""
+    env.reset_worlds(torch.arange(NUM))
+    neck = env.index.neck
+    alpha = env.sim.get_field("thermal_alpha")[:, neck]
+    assert not torch.allclose(alpha[0], alpha[1])  # the worlds' plants do differ
+    env.sim.views.temperature[:, neck] = torch.tensor([60.0, 75.0, 90.0, 100.0])[:, None]
+    env.step(torch.zeros(NUM, env.num_actions))
+    t = env.sim.views.temperature[:, neck].clamp(70.0, 85.0)
+    tau_sq = env.sim.accum.torque_sq_mean[:, neck]
+    expected = -0.038 * (t - 43.94) + 0.377 * tau_sq  # paper Table I
+    torch.testing.assert_close(env.state.temperature_rate_clipped[:, neck], expected)
+    torch.testing.assert_close(env.state.temperature_clipped[:, neck], t)
+
+
+def test_actions_are_offsets_from_the_default_pose_scaled_per_group_and_clipped():
+    """q_target = q_default + scale * clip(a, +-10), the neck with its own scale."""
+    cfg = load_task("olaf_stand", ["actions.scale_neck=0.25", "actions.scale_legs=0.5"])
+    env = OlafEnv(cfg, num_envs=2, device="cpu")
+    env.reset_worlds(torch.arange(2))
+    a = torch.full((2, env.num_actions), 0.1)
+    a[1] = 20.0  # beyond the clip
+    env.step(a)
+    neck = torch.zeros(env.num_actions, dtype=torch.bool)
+    neck[env.index.neck] = True
+    scale = torch.where(neck, 0.25, 0.5)
+    clipped = a.clamp(-cfg.actions.clip, cfg.actions.clip)
+    expected = env.q_default + scale * clipped
+    torch.testing.assert_close(env.sim.views.q_target, expected, atol=1e-6, rtol=0)
+    assert neck.sum() == 3 and cfg.actions.clip == 10.0
+
+
+def test_a_world_that_fails_on_its_time_out_step_is_terminated_not_truncated(env):
+    """No bootstrap from a fall: failure wins over the time-out on the same step."""
+    env.reset_worlds(torch.arange(NUM))
+    env.episode_step[:] = env.max_episode_steps - 1  # every world's next step is its last
+    env.sim.views.qvel[1, 7] = float("nan")  # world 1 diverges: a failure
+    _, _, terminated, truncated, extras = env.step(torch.zeros(NUM, env.num_actions))
+    assert terminated.tolist() == [False, True, False, False]
+    assert truncated.tolist() == [True, False, True, True]
+    assert torch.equal(extras["time_outs"], truncated)
+
+
+def test_the_critic_sees_the_randomized_actuators_and_masses_as_written(env):
+    """The privileged scales and offsets are what the randomization wrote into the simulator,
+    in the order the critic's columns name them (kp, kd, tau_max; torso kg, head kg, com xyz)."""
+    env.reset_worlds(torch.arange(NUM))
+    p = env.privileged
+    for k, name in enumerate(("kp", "kd", "tau_max")):
+        ratio = env.sim.get_field(name) / env.sim.field_default(name)
+        cols = p.actuator_scales[:, k * env.num_actions : (k + 1) * env.num_actions]
+        torch.testing.assert_close(cols, ratio)
+    torso, head = env.robot.body_id("torso"), env.robot.body_id("head")
+    mass, mass0 = env.sim.get_field("body_mass"), env.sim.field_default("body_mass")
+    torch.testing.assert_close(p.mass_com[:, 0], mass[:, torso] - mass0[torso])
+    torch.testing.assert_close(p.mass_com[:, 1], mass[:, head] - mass0[head])
+    ipos, ipos0 = env.sim.get_field("body_ipos"), env.sim.field_default("body_ipos")
+    torch.testing.assert_close(p.mass_com[:, 2:], ipos[:, torso] - ipos0[torso])
+    assert p.mass_com[:, 0].abs().max() > 0.05  # randomized, not the defaults

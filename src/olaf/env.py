@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import torch
 
 from olaf import worlds as W
+from olaf.actuators import action_to_target
 from olaf.episode_log import EpisodeLog
 from olaf.managers.command import VELOCITY, CommandManager
 from olaf.managers.event import EventManager
@@ -327,7 +328,7 @@ class OlafEnv:
                 self.wrenches.disturbance_bodies, wrench[..., :3], wrench[..., 3:]
             )
         with timer("physics"):
-            self.sim.advance(self.q_default + self.action_scale * a)
+            self.sim.advance(action_to_target(a, self.q_default, self.action_scale))
             self.episode_step += 1
 
         if not self.cfg.sim.compile:

@@ -65,17 +65,27 @@ def test_torchscript_matches_torch(exported):
         )
 
 
-def test_onnx_matches_torch_for_any_batch(exported):
+def test_onnx_matches_torch_for_any_batch(exported, robot):
     ort = pytest.importorskip("onnxruntime")
-    actor, _, files = exported
+    actor, infos, files = exported
     sess = ort.InferenceSession(str(files["onnx"]), providers=["CPUExecutionProvider"])
     (inp,) = sess.get_inputs()
     assert inp.name == "obs" and isinstance(inp.shape[0], str)  # a symbolic (dynamic) batch
     assert [o.name for o in sess.get_outputs()] == ["actions", "joint_targets"]
+    # the PD targets from the training's own action mapping (the task config and the robot's
+    # default pose, not the export's metadata): q_default + scale * clip(a), neck scaled apart
+    task = infos["config"]["task"]["actions"]
+    q0 = np.asarray(robot.default_joint_pos("backbone"), dtype=np.float32)
+    scale = np.full(15, task["scale_legs"], dtype=np.float32)
+    scale[[robot.groups["backbone"].index(j) for j in ("neck_pitch", "neck_yaw", "neck_roll")]] = (
+        task["scale_neck"]
+    )
     for n in (1, 5, 256):
         obs = realistic_obs(actor, n, seed=n)
-        actions, _ = sess.run(None, {"obs": obs.numpy()})
+        actions, targets = sess.run(None, {"obs": obs.numpy()})
         np.testing.assert_allclose(actions, torch_actions(actor, obs).numpy(), atol=2e-5, rtol=1e-5)
+        expected = q0 + scale * np.clip(actions, -task["clip"], task["clip"])
+        np.testing.assert_allclose(targets, expected, atol=1e-6, rtol=1e-6)
     # One self-contained file: no external weight files beside it.
     assert sorted(p.name for p in files["onnx"].parent.iterdir()) == [
         "policy.json",

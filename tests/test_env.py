@@ -444,3 +444,32 @@ def test_the_critic_sees_the_randomized_actuators_and_masses_as_written(env):
     ipos, ipos0 = env.sim.get_field("body_ipos"), env.sim.field_default("body_ipos")
     torch.testing.assert_close(p.mass_com[:, 2:], ipos[:, torso] - ipos0[torso])
     assert p.mass_com[:, 0].abs().max() > 0.05  # randomized, not the defaults
+
+
+def critic_term(env, name: str) -> torch.Tensor:
+    """One term's columns of the (noiseless) critic observation."""
+    offset = 0
+    for term, size in env.observations.layout["critic"]:
+        if term == name:
+            return env.obs["critic"][:, offset : offset + size]
+        offset += size
+    raise KeyError(name)
+
+
+def test_the_state_holds_the_last_two_actions_newest_first_and_the_neck_temperature_in_unit_range(
+    env,
+):
+    """s_t's (a_{t-1}, a_{t-2}) when choosing a_t, and T mapped from the 70-85 degC clip to
+    [-1, 1]; the torso orientation is the quaternion with w >= 0 (q and -q are one rotation)."""
+    env.reset_worlds(torch.arange(NUM))
+    a1 = torch.full((NUM, env.num_actions), 0.01)
+    a2 = torch.full((NUM, env.num_actions), -0.02)
+    env.step(a1)
+    env.sim.views.temperature[:, env.index.neck] = torch.tensor([60.0, 70.0, 77.5, 95.0])[:, None]
+    env.step(a2)
+    torch.testing.assert_close(critic_term(env, "previous_actions"), torch.cat((a2, a1), dim=1))
+    # the observation reads the temperature after the step: compare with the clip of that one
+    t = env.sim.views.temperature[:, env.index.neck].clamp(70.0, 85.0)
+    torch.testing.assert_close(critic_term(env, "neck_temperature"), (t - 77.5) / 7.5)
+    assert critic_term(env, "neck_temperature")[3].min() == 1.0  # hotter than the clip
+    assert torch.all(critic_term(env, "torso_orientation_path")[:, 0] >= 0.0)

@@ -473,3 +473,31 @@ def test_the_state_holds_the_last_two_actions_newest_first_and_the_neck_temperat
     torch.testing.assert_close(critic_term(env, "neck_temperature"), (t - 77.5) / 7.5)
     assert critic_term(env, "neck_temperature")[3].min() == 1.0  # hotter than the clip
     assert torch.all(critic_term(env, "torso_orientation_path")[:, 0] >= 0.0)
+
+
+def test_a_push_is_a_horizontal_90_to_150_n_shove_for_a_tenth_of_a_second(env):
+    from olaf.terms.events import push_torso
+
+    ids = torch.arange(NUM)
+    for _ in range(5):
+        push_torso(env, ids)
+        force, torque = env.wrenches.push[:, :3], env.wrenches.push[:, 3:]
+        assert torch.all(force[:, 2] == 0.0)
+        size = force[:, :2].norm(dim=1)
+        assert torch.all((size >= 90.0 - 1e-3) & (size <= 150.0 + 1e-3))
+        assert torch.all(torque.norm(dim=1) <= 15.0 + 1e-3)
+        assert torch.allclose(env.wrenches.push_time_left, torch.tensor(0.1))
+    env.reset_worlds(ids)
+
+
+def test_walking_commands_stand_still_with_their_probability_and_keep_the_neck_moving():
+    from olaf.managers.command import VELOCITY, CommandManager
+
+    cfg = load_task("olaf_walk").commands
+    assert 0.0 < cfg.zero_probability < 0.5
+    torch.manual_seed(0)
+    g, _ = CommandManager(cfg, "walk", 1, "cpu").draw(20000)
+    still = (g[:, VELOCITY] == 0.0).all(dim=1)
+    assert still.float().mean().item() == pytest.approx(cfg.zero_probability, abs=0.01)
+    assert (g[:, VELOCITY] == 0.0).any(dim=1).sum() == still.sum()  # all three or none
+    assert (g[still][:, :3] != 0.0).all()  # the neck targets are still drawn

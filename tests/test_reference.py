@@ -224,6 +224,20 @@ def test_path_frame_relative_quantities_round_trip():
     torch.testing.assert_close(rel["lin_vel"].norm(dim=1), vec.norm(dim=1))
 
 
+def test_a_point_ahead_and_left_of_a_turned_frame_is_ahead_in_it():
+    """A frame at (1, 0) facing +y (yaw pi/2): the world point (1, 1, 0.4) is 1 m ahead of it,
+    a world +y velocity is its forward velocity, and its own heading is no rotation in it."""
+    frame = torch.tensor([[1.0, 0.0, math.pi / 2]], dtype=torch.float64)
+    pos = torch.tensor([[1.0, 1.0, 0.4]], dtype=torch.float64)
+    vel = torch.tensor([[0.0, 0.3, 0.0]], dtype=torch.float64)
+    facing = torch.tensor([[math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)]])
+    rel = pf.torso_in_path_frame(frame, pos, facing.double(), vel, vel)
+    torch.testing.assert_close(rel["pos"], torch.tensor([[1.0, 0.0, 0.4]], dtype=torch.float64))
+    torch.testing.assert_close(rel["lin_vel"], torch.tensor([[0.3, 0.0, 0.0]], dtype=torch.float64))
+    identity = torch.tensor([[1.0, 0.0, 0.0, 0.0]], dtype=torch.float64)
+    torch.testing.assert_close(rel["quat"].abs(), identity)
+
+
 # --- balance model ------------------------------------------------------------------------------
 
 

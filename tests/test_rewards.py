@@ -231,13 +231,11 @@ def test_only_positive_rewards_floor_a_step_at_zero_but_log_every_term():
 
 
 def test_unknown_reward_term_fails_with_the_known_ones():
-    cfg = load_task("olaf_walk").rewards
     from olaf.tasks import TermCfg
 
     bad = {"torso_wobble": TermCfg(weight=1.0)}
     with pytest.raises(ConfigError, match="unknown reward term 'torso_wobble'; known: .*survival"):
         RewardManager(bad, _env_with())
-    assert "survival" in cfg
 
 
 def _one(env, name, **params):
@@ -248,6 +246,9 @@ def test_every_table_II_term_against_a_hand_computed_value():
     """One constructed state with a known error in each quantity; each term's value by hand."""
     env = _env_with(num=1)
     s, ref = env.state, env.ref
+    s.torso_pos_p[0] = torch.tensor([0.03, -0.04, 0.4])  # 5 cm off in xy (z is not scored)
+    # pitched 0.2 rad about y, and stored as -q: the same rotation (the log map's double cover)
+    s.torso_quat_p[0] = -torch.tensor([math.cos(0.1), 0.0, math.sin(0.1), 0.0])
     s.torso_lin_vel_p[0] = torch.tensor([0.1, -0.2, 0.05])
     s.torso_ang_vel_p[0] = torch.tensor([0.3, 0.0, -0.4])
     s.q[0, 2], s.q[0, 13] = 0.1, -0.2  # left hip pitch, neck yaw
@@ -258,6 +259,8 @@ def test_every_table_II_term_against_a_hand_computed_value():
     s.foot_foot_contact[0] = True
     s.foot_dvz_sq_clipped[0] = torch.tensor([0.25, 0.04])
     expected = {
+        "torso_position_xy": math.exp(-200.0 * 0.05**2),
+        "torso_orientation": math.exp(-20.0 * 0.2**2),
         "linear_velocity_xy": math.exp(-8.0 * (0.01 + 0.04)),
         "linear_velocity_z": math.exp(-8.0 * 0.0025),
         "angular_velocity_xy": math.exp(-2.0 * 0.09),

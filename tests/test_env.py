@@ -501,3 +501,17 @@ def test_walking_commands_stand_still_with_their_probability_and_keep_the_neck_m
     assert still.float().mean().item() == pytest.approx(cfg.zero_probability, abs=0.01)
     assert (g[:, VELOCITY] == 0.0).any(dim=1).sum() == still.sum()  # all three or none
     assert (g[still][:, :3] != 0.0).all()  # the neck targets are still drawn
+
+
+def test_the_walking_task_saturates_each_substeps_foot_velocity_change_at_a_max():
+    """The impact term's a_max reaches the simulator's accumulator as a_max * physics dt: the
+    paper's saturation is applied where the velocity changes are summed, each substep."""
+    import warp as wp
+
+    from olaf.terms.rewards import IMPACT_A_MAX
+
+    walk = OlafEnv(load_task("olaf_walk"), num_envs=1, device="cpu")
+    a_max = walk.cfg.rewards["impact_reduction"].params.get("a_max", IMPACT_A_MAX)
+    dv_max = wp.to_torch(walk.sim._dv_max).item()
+    assert dv_max == pytest.approx(a_max * walk.sim.physics_dt)
+    assert dv_max == pytest.approx(a_max / 600.0)

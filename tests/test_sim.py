@@ -64,7 +64,7 @@ def test_views_are_zero_copy_and_graph_arrays_are_never_replaced(fresh_sim2):
 def test_captured_step_matches_plain_launches_bitwise_on_cpu(fresh_sim2):
     report = check_graph(fresh_sim2, steps=2, q_target=stand_targets(fresh_sim2.robot, 2) + 0.05)
     assert all(diff == 0.0 for diff in report["max_abs_diff"].values()), report
-    assert report["graph_ms_per_step"] < report["eager_ms_per_step"]
+    # its speed is a benchmark's claim (python -m olaf.bench.physics), not a timed test's
 
 
 def test_inside_a_larger_capture_the_simulators_graphs_run_as_their_launches(fresh_sim2):

@@ -17,10 +17,8 @@ import sys
 import pytest
 from conftest import REPO
 
+from olaf.eval.tracking import PAPER, SPEED_FLOOR_M_S
 from olaf.paths import POLICY_DIR
-
-PAPER_DEG = {"stand": 3.87, "walk": 4.02}  # paper "Results", hardware
-VELOCITY_FLOOR_M_S = 0.1
 
 
 def evaluate(tmp_path, task: str, *options: str) -> dict:
@@ -39,9 +37,9 @@ def evaluate(tmp_path, task: str, *options: str) -> dict:
 def assert_floors(result: dict) -> None:
     kind = result["kind"]
     assert result["falls"] == 0, result["fall_commands"]
-    assert result["tracking"]["mean_deg"] <= PAPER_DEG[kind], result["tracking"]
+    assert result["tracking"]["mean_deg"] <= PAPER[kind][0], result["tracking"]
     if kind == "walk":
-        assert result["velocity"]["speed_error_mean_m_s"] <= VELOCITY_FLOOR_M_S
+        assert result["velocity"]["speed_error_mean_m_s"] <= SPEED_FLOOR_M_S
 
 
 @pytest.mark.parametrize("task", ["olaf_stand", "olaf_walk"])

@@ -404,6 +404,10 @@ def test_impact_runs_end_to_end(tiny, tmp_path):
         # both arms saturate at the reward's a_max, the ablation too (its reward never set it)
         assert r[k]["a_max_m_s2"] == 0.5
         assert r[k]["sound_level_saturated_dB"] < r[k]["sound_level_dB"] - 1.0
+    # one reference for both arms: the heel-toe walk's swing apex at 0.2 m/s, some centimetres
+    ref_apex = r["impact"]["reference_peak_swing_height_m"]
+    assert r["baseline"]["reference_peak_swing_height_m"] == pytest.approx(ref_apex)
+    assert 0.03 < ref_apex < 0.15
     assert r["sound_drop_dB"] == pytest.approx(
         r["baseline"]["sound_level_dB"] - r["impact"]["sound_level_dB"]
     )

@@ -41,6 +41,10 @@ def analyse(a: dict, bins: int) -> dict:
         "a_max_m_s2": info["a_max"],
         "falls": int(a["fell"].sum()),
         "peak_swing_vz_down_m_s": float(-np.nanmin(profile(a, "foot_vz", LEFT, bins)[1])),
+        # the paper's "similarity to the kinematic reference": a smoother landing bought with a
+        # lower swing shows here
+        "peak_swing_height_m": float(np.nanmax(profile(a, "foot_z", LEFT, bins)[1])),
+        "reference_peak_swing_height_m": float(np.nanmax(profile(a, "ref_foot_z", LEFT, bins)[1])),
         **{k: info[k] for k in ("wall_s", "steps", "worlds", "command", "period_s")},
     }
 
@@ -92,11 +96,14 @@ def table(out: dict) -> str:
                 td["impact_dv_mean_m_s"],
                 r["sound_level_dB"],
                 r["sound_level_saturated_dB"],
+                100 * r["peak_swing_height_m"],
                 r["falls"],
             ]
         )
+    ref = out["impact"]
     rows.append(
-        ["reference", "", "", out["impact"]["reference_touchdown_speed_m_s"], "", "", "", "", ""]
+        ["reference", "", "", ref["reference_touchdown_speed_m_s"], "", "", "", ""]
+        + [100 * ref["reference_peak_swing_height_m"], ""]
     )
     text = format_table(
         [
@@ -108,6 +115,7 @@ def table(out: dict) -> str:
             "impact dv (m/s)",
             "sound proxy (dB re 1 m²/s⁴)",
             f"saturated at {out['impact']['a_max_m_s2']:g} m/s² (dB)",
+            "swing apex (cm)",
             "falls",
         ],
         rows,

@@ -47,12 +47,15 @@ def test_the_eager_step_times_each_manager_stage(robot):
 
 
 @pytest.fixture
-def eager_random_stream(monkeypatch):
+def eager_random_stream():
     """Compiled code draws from eager's random stream (inductor's own differs), so that
-    compiled and eager runs can be compared number for number."""
+    compiled and eager runs can be compared number for number. Set through inductor's own
+    ``config.patch``: its config module refuses plain attribute patching, and a half-undone
+    patch leaves torch's export machinery broken for the rest of the session."""
     import torch._inductor.config as inductor_cfg
 
-    monkeypatch.setattr(inductor_cfg, "fallback_random", True)
+    with inductor_cfg.patch(fallback_random=True):
+        yield
 
 
 def test_a_compiled_mask_reset_starts_the_worlds_where_the_eager_one_does(

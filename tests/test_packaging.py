@@ -1,0 +1,93 @@
+"""A fresh install has what the code imports: every third-party module imported by the package,
+the entry points and the scripts is provided by a distribution that pyproject.toml declares
+(the tests' own imports may come from the ``test`` extra as well)."""
+
+from __future__ import annotations
+
+import ast
+import re
+import sys
+import tomllib
+from importlib.metadata import packages_distributions
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+PYPROJECT = (REPO / "pyproject.toml").read_text()
+
+
+def _canonical(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def declared(pyproject_text: str, extras: tuple[str, ...] = ()) -> set[str]:
+    """The canonical distribution names of the base dependencies and the named extras."""
+    project = tomllib.loads(pyproject_text)["project"]
+    reqs = list(project["dependencies"])
+    for extra in extras:
+        reqs += project["optional-dependencies"][extra]
+    return {_canonical(re.match(r"[A-Za-z0-9_.-]+", r).group(0)) for r in reqs}
+
+
+def imported_modules(files: list[Path]) -> dict[str, set[str]]:
+    """Top-level absolute imports of third-party modules -> the files that import them."""
+    found: dict[str, set[str]] = {}
+    for path in files:
+        local = {p.stem for p in path.parent.glob("*.py")}  # scripts import their siblings
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            else:
+                continue
+            for name in names:
+                top = name.split(".")[0]
+                if top in sys.stdlib_module_names or top in local or top == "olaf":
+                    continue
+                found.setdefault(top, set()).add(str(path.relative_to(REPO)))
+    return found
+
+
+def undeclared(files: list[Path], allowed: set[str]) -> list[str]:
+    """One line per imported module that no allowed distribution provides."""
+    dists = packages_distributions()
+    problems = []
+    for module, where in sorted(imported_modules(files).items()):
+        providers = {_canonical(d) for d in dists.get(module, [])}
+        if not providers & allowed:
+            have = ", ".join(sorted(providers)) or "no installed distribution"
+            problems.append(f"{module} (from {have}) imported by {', '.join(sorted(where))}")
+    return problems
+
+
+def _code_files() -> list[Path]:
+    return [
+        *sorted((REPO / "src").rglob("*.py")),
+        *sorted((REPO / "scripts").glob("*.py")),
+        REPO / "train.py",
+        REPO / "play.py",
+    ]
+
+
+def test_every_module_the_code_imports_is_a_declared_dependency():
+    assert undeclared(_code_files(), declared(PYPROJECT)) == []
+
+
+def test_every_module_the_tests_import_is_declared_with_the_test_extra():
+    tests = sorted((REPO / "tests").glob("*.py"))
+    assert undeclared(tests, declared(PYPROJECT, ("test",))) == []
+
+
+def test_the_check_fails_when_a_dependency_is_dropped():
+    """Without scipy in pyproject.toml, the LIPM module's import of scipy is reported."""
+    without = re.sub(r'\n\s*"scipy[^"]*",[^\n]*', "", PYPROJECT)
+    assert "scipy" not in declared(without)
+    problems = undeclared(_code_files(), declared(without))
+    assert any(p.startswith("scipy ") and "reference/lipm.py" in p for p in problems), problems
+
+
+def test_test_tools_have_an_upper_bound():
+    """A new major of pytest or ruff changes behaviour under the suite; it is let in by hand."""
+    extra = tomllib.loads(PYPROJECT)["project"]["optional-dependencies"]["test"]
+    for req in extra:
+        assert "<" in req, f"{req}: give it the tested upper bound"

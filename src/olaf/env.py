@@ -33,6 +33,7 @@ import torch
 
 from olaf import worlds as W
 from olaf.actuators import action_to_target
+from olaf.config import ConfigError
 from olaf.episode_log import EpisodeLog
 from olaf.managers.command import VELOCITY, CommandManager
 from olaf.managers.event import EventManager
@@ -44,7 +45,8 @@ from olaf.reference import build_generator
 from olaf.reference import path_frame as pf
 from olaf.robot import Robot, load_robot
 from olaf.rotations import quat_apply, quat_apply_inverse, quat_mul
-from olaf.sim import Simulator, default_device
+from olaf.sim import default_device
+from olaf.sim.backends import make_simulator
 from olaf.tasks import TaskCfg
 from olaf.terrain import Terrain
 
@@ -174,8 +176,6 @@ class OlafEnv:
     ):
         self.cfg = cfg
         if cfg.sim.inertia_constants_every < 0:
-            from olaf.config import ConfigError
-
             raise ConfigError(
                 f"sim.inertia_constants_every={cfg.sim.inertia_constants_every}: expected steps "
                 ">= 0 (0: at every reset)"
@@ -191,20 +191,13 @@ class OlafEnv:
         for key in ("solver_iterations", "solver_ls_iterations"):
             value = getattr(cfg.sim, key)
             if value is not None and value < 1:
-                from olaf.config import ConfigError
-
                 raise ConfigError(f"sim.{key}={value}: expected at least 1 (null: the model's)")
-        self.sim = Simulator(
-            self.robot,
-            self.num_envs,
-            device=device,
-            nconmax=cfg.sim.nconmax,
-            njmax=cfg.sim.njmax,
-            decimation=cfg.sim.decimation,
-            check_every=health_check_every,
-            solver_iterations=cfg.sim.solver_iterations,
-            solver_ls_iterations=cfg.sim.solver_ls_iterations,
-        )
+        try:
+            self.sim = make_simulator(
+                cfg.sim, self.robot, self.num_envs, device, check_every=health_check_every
+            )
+        except ValueError as e:  # a setting out of range: one line that names it
+            raise ConfigError(str(e)) from None
         self.device = self.sim.torch_device
         self.terrain.sample_offsets(self.device)  # made before the step: no host copy in it
         if reset_by_mask is None:
@@ -269,8 +262,6 @@ class OlafEnv:
 
         self._step_graph = None  # with sim.cuda_graph (below)
         if cfg.sim.reset_pool_every < 0:
-            from olaf.config import ConfigError
-
             raise ConfigError(
                 f"sim.reset_pool_every={cfg.sim.reset_pool_every}: expected steps >= 0 (0: off)"
             )
@@ -373,7 +364,6 @@ class OlafEnv:
     def _use_cuda_graph(self, wanted: bool) -> bool:
         if not wanted:
             return False
-        from olaf.config import ConfigError
 
         if self.device.type != "cuda":
             raise ConfigError(f"sim.cuda_graph=true needs a CUDA device, not {self.device}")

@@ -110,6 +110,10 @@ class SimCfg:
     num_envs: int = 4096
     num_envs_cpu: int = 8  # used instead of num_envs when the device is the CPU
     device: str = "auto"  # auto: cuda if present, else cpu
+    # physics: MuJoCo-Warp (batched kernels, the GPU's) or C MuJoCo (mujoco.rollout on CPU
+    # threads, several times faster than Warp's CPU device); auto: warp on CUDA, mujoco on the CPU
+    backend: Literal["auto", "warp", "mujoco"] = "warp"
+    threads: int | None = None  # C MuJoCo's threads; None: every core this process may use
     decimation: int = 12  # 600 Hz physics under a 50 Hz policy
     nconmax: int | None = None  # contacts per world; None: the simulator's bound for Olaf
     njmax: int | None = None  # constraint rows per world; None: likewise

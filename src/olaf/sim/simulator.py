@@ -42,6 +42,7 @@ from olaf.actuators import (
     pipeline_params,
 )
 from olaf.sim import kernels
+from olaf.sim.base import SimulatorBase
 from olaf.sim.fields import DEFAULT_RANDOMIZED, batch_sizes, set_const_groups
 
 # Overflow bits that mean "a buffer was too small": the results are wrong, so they raise.
@@ -141,7 +142,7 @@ class StepAccumulators:
     temperature_rate: torch.Tensor  # (nworld, 15): (T_end - T_start) / policy dt
 
 
-class Simulator:
+class Simulator(SimulatorBase):
     """``num_worlds`` Olaf worlds in MuJoCo-Warp with the actuator pipeline in the substep loop.
 
     Args:
@@ -516,17 +517,6 @@ class Simulator:
         """The CUDA stream the simulator launches on (None on the CPU)."""
         return self._torch_stream
 
-    def set_targets(self, q_target: torch.Tensor) -> None:
-        """New backbone joint position targets (nworld, 15), rad, for the next step."""
-        self.views.q_target.copy_(q_target)
-
-    def step(self, q_target: torch.Tensor | None = None) -> None:
-        """Advance one policy step (decimation physics substeps), optionally with new targets.
-
-        No host sync, except the overflow check every ``check_every`` steps (none with 0)."""
-        self.advance(q_target)
-        self.count_step()
-
     def advance(self, q_target: torch.Tensor | None = None) -> None:
         """The device work of ``step`` (what a recorded environment step records)."""
         if q_target is not None:
@@ -537,12 +527,6 @@ class Simulator:
             with self._scoped():
                 self._launch_policy_step()
 
-    def count_step(self) -> None:
-        """The host side of ``step``: count it, and run the periodic overflow check."""
-        self._host_steps += 1
-        if self.check_every and self._host_steps % self.check_every == 0:
-            self.check()  # one host sync every check_every steps: overflows never pass silently
-
     def forward(self) -> None:
         """Full mjw.forward, all worlds: contacts, constraint forces, sensors of this state."""
         with self._scoped():
@@ -550,28 +534,6 @@ class Simulator:
 
     # -----------------------------------------------------------------------------------------
     # Reset.
-
-    def selection(self, worlds) -> torch.Tensor:
-        """Worlds as ``olaf.worlds`` takes them: a bool mask (nworld,) stays a mask (values for all
-        worlds, the mask picks; no host sync), an index tensor/array/list becomes long indices,
-        None is all worlds (indices)."""
-        return W.as_selection(worlds, self.num_worlds, self.torch_device)
-
-    def _device_ids(self, ids) -> torch.Tensor:
-        """Element or address indices as a long device tensor; host lists and arrays are copied
-        once and cached (a copy to the GPU inside the step would be a host sync)."""
-        if isinstance(ids, torch.Tensor):
-            return ids.to(self.torch_device).long().reshape(-1)
-        if isinstance(ids, (list, tuple)) and all(isinstance(i, int) for i in ids):
-            key = tuple(ids)  # plain ints: no numpy (compiled code traces this as a constant)
-        else:
-            key = tuple(int(i) for i in np.asarray(ids).reshape(-1))
-        cached = self._ids_cache.get(key)
-        if cached is None:
-            cached = self._ids_cache[key] = torch.tensor(
-                key, dtype=torch.long, device=self.torch_device
-            )
-        return cached
 
     def reset(
         self,
@@ -633,29 +595,15 @@ class Simulator:
     # -----------------------------------------------------------------------------------------
     # Per-world model fields (absolute values; defaults kept).
 
-    @property
-    def field_names(self) -> tuple[str, ...]:
-        return self.randomized_fields + PARAM_NAMES
-
     def _field_view(self, name: str) -> torch.Tensor:
         if name in PARAM_NAMES:
             return self.pipeline.params[name]
         if name not in self.randomized_fields:
-            raise KeyError(
-                f"{name!r} is not a per-world field of this simulator; add it to randomized_fields "
-                f"(batched at construction). Per-world fields: {self.field_names}"
-            )
+            raise self._unknown_field(name)
         view = self._model_views.get(name)
         if view is None:  # one zero-copy view per field (the arrays are never replaced)
             view = self._model_views[name] = wp.to_torch(getattr(self.model, name))
         return view
-
-    def get_field(self, name: str) -> torch.Tensor:
-        """The per-world values (nworld, n, ...) of a field, as a view."""
-        return self._field_view(name)
-
-    def field_default(self, name: str) -> torch.Tensor:
-        return self._field_defaults[name]
 
     def set_field(
         self, name: str, worlds, values, element_ids=None, update_constants: bool = True
@@ -677,9 +625,6 @@ class Simulator:
             W.assign(view, sel, values, cols=el)
         if update_constants and name in self.randomized_fields:
             self.update_constants((name,))
-
-    def reset_field_to_default(self, name: str, worlds=None, update_constants: bool = True) -> None:
-        self.set_field(name, worlds, self._field_defaults[name], update_constants=update_constants)
 
     def update_constants(self, fields=None, inertia: bool | None = None) -> None:
         """Recompute derived model constants after inertial fields changed (mjw.set_const).
@@ -720,18 +665,6 @@ class Simulator:
     # -----------------------------------------------------------------------------------------
     # Forces, parameters, health.
 
-    def set_external_wrench(self, body_ids, force=None, torque=None, worlds=None) -> None:
-        """Set (not add) force and/or torque (n_worlds, n_bodies, 3), N and N m, world axes, at the
-        bodies' CoM; it persists until changed (pushes: set, then zero later)."""
-        sel = self.selection(worlds)
-        b = self._device_ids(body_ids)
-        x = self.views.xfrc_applied
-        with torch.no_grad():
-            for part, value in ((slice(0, 3), force), (slice(3, 6), torque)):
-                if value is not None:
-                    value = torch.as_tensor(value, dtype=x.dtype, device=self.torch_device)
-                    W.assign(x[..., part], sel, value, cols=b)
-
     def set_impact_dv_max(self, dv_max: float) -> None:
         """Saturation of the per-substep foot velocity change in foot_dvz_sq_clipped (m/s)."""
         wp.to_torch(self._dv_max).fill_(float(dv_max))
@@ -756,12 +689,6 @@ class Simulator:
                         f"with nconmax={self.nconmax}, njmax={self.njmax}: raise {setting}."
                     )
         return self.views.diverged.clone()
-
-    def diverged_report(self) -> list[tuple[int, int]]:
-        """(world, step) pairs of the flagged worlds (host sync)."""
-        mask = self.views.diverged.cpu().numpy()
-        steps = self.views.diverged_step.cpu().numpy()
-        return [(int(w), int(steps[w])) for w in np.flatnonzero(mask)]
 
     # -----------------------------------------------------------------------------------------
     # State snapshots (graph warm-up, check_graph, evaluation).

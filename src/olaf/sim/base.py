@@ -1,0 +1,125 @@
+"""What every simulator backend does the same way on the host: world selections, targets, external
+wrenches, the step count and its periodic check, and per-world field bookkeeping.
+
+A backend (``Simulator``: MuJoCo-Warp; ``MujocoSimulator``: C MuJoCo) provides ``views`` (with
+``q_target``, ``xfrc_applied``, ``diverged``, ``diverged_step``), ``advance``, ``check``,
+``_field_view`` and ``_field_defaults``; the environment sees only this interface.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from olaf import worlds as W
+from olaf.actuators import PARAM_NAMES
+
+
+class SimulatorBase:
+    num_worlds: int
+    torch_device: torch.device
+    randomized_fields: tuple[str, ...]
+    check_every: int
+    _host_steps: int
+    _ids_cache: dict[tuple[int, ...], torch.Tensor]
+    _field_defaults: dict[str, torch.Tensor]
+
+    # -----------------------------------------------------------------------------------------
+    # Selections and index tensors.
+
+    def selection(self, worlds) -> torch.Tensor:
+        """Worlds as ``olaf.worlds`` takes them: a bool mask (nworld,) stays a mask (values for all
+        worlds, the mask picks; no host sync), an index tensor/array/list becomes long indices,
+        None is all worlds (indices)."""
+        return W.as_selection(worlds, self.num_worlds, self.torch_device)
+
+    def _device_ids(self, ids) -> torch.Tensor:
+        """Element or address indices as a long device tensor; host lists and arrays are copied
+        once and cached (a copy to the GPU inside the step would be a host sync)."""
+        if isinstance(ids, torch.Tensor):
+            return ids.to(self.torch_device).long().reshape(-1)
+        if isinstance(ids, (list, tuple)) and all(isinstance(i, int) for i in ids):
+            key = tuple(ids)  # plain ints: no numpy (compiled code traces this as a constant)
+        else:
+            key = tuple(int(i) for i in np.asarray(ids).reshape(-1))
+        cached = self._ids_cache.get(key)
+        if cached is None:
+            cached = self._ids_cache[key] = torch.tensor(
+                key, dtype=torch.long, device=self.torch_device
+            )
+        return cached
+
+    # -----------------------------------------------------------------------------------------
+    # The step's host side.
+
+    def set_targets(self, q_target: torch.Tensor) -> None:
+        """New backbone joint position targets (nworld, 15), rad, for the next step."""
+        self.views.q_target.copy_(q_target)
+
+    def step(self, q_target: torch.Tensor | None = None) -> None:
+        """Advance one policy step (decimation physics substeps), optionally with new targets.
+
+        No host sync, except the overflow check every ``check_every`` steps (none with 0)."""
+        self.advance(q_target)
+        self.count_step()
+
+    def advance(self, q_target: torch.Tensor | None = None) -> None:
+        raise NotImplementedError
+
+    def check(self, raise_on_overflow: bool = True) -> torch.Tensor:
+        raise NotImplementedError
+
+    def count_step(self) -> None:
+        """The host side of ``step``: count it, and run the periodic overflow check."""
+        self._host_steps += 1
+        if self.check_every and self._host_steps % self.check_every == 0:
+            self.check()  # one host sync every check_every steps: overflows never pass silently
+
+    def set_external_wrench(self, body_ids, force=None, torque=None, worlds=None) -> None:
+        """Set (not add) force and/or torque (n_worlds, n_bodies, 3), N and N m, world axes, at the
+        bodies' CoM; it persists until changed (pushes: set, then zero later)."""
+        sel = self.selection(worlds)
+        b = self._device_ids(body_ids)
+        x = self.views.xfrc_applied
+        with torch.no_grad():
+            for part, value in ((slice(0, 3), force), (slice(3, 6), torque)):
+                if value is not None:
+                    value = torch.as_tensor(value, dtype=x.dtype, device=self.torch_device)
+                    W.assign(x[..., part], sel, value, cols=b)
+
+    def diverged_report(self) -> list[tuple[int, int]]:
+        """(world, step) pairs of the flagged worlds (host sync)."""
+        mask = self.views.diverged.cpu().numpy()
+        steps = self.views.diverged_step.cpu().numpy()
+        return [(int(w), int(steps[w])) for w in np.flatnonzero(mask)]
+
+    # -----------------------------------------------------------------------------------------
+    # Per-world fields (absolute values; defaults kept).
+
+    @property
+    def field_names(self) -> tuple[str, ...]:
+        return self.randomized_fields + PARAM_NAMES
+
+    def _field_view(self, name: str) -> torch.Tensor:
+        raise NotImplementedError
+
+    def _unknown_field(self, name: str) -> KeyError:
+        return KeyError(
+            f"{name!r} is not a per-world field of this simulator; add it to randomized_fields "
+            f"(batched at construction). Per-world fields: {self.field_names}"
+        )
+
+    def get_field(self, name: str) -> torch.Tensor:
+        """The per-world values (nworld, n, ...) of a field, as a view."""
+        return self._field_view(name)
+
+    def field_default(self, name: str) -> torch.Tensor:
+        return self._field_defaults[name]
+
+    def reset_field_to_default(self, name: str, worlds=None, update_constants: bool = True) -> None:
+        self.set_field(name, worlds, self._field_defaults[name], update_constants=update_constants)
+
+    def set_field(
+        self, name: str, worlds, values, element_ids=None, update_constants: bool = True
+    ) -> None:
+        raise NotImplementedError

@@ -1,0 +1,259 @@
+"""The actuator pipeline in MuJoCo's own actuator terms, for C MuJoCo (``sim.backend=mujoco``).
+
+C MuJoCo is fast when it runs many substeps in one call (``mujoco.rollout``: C threads, no Python
+between substeps), so the per-substep part of the pipeline (``olaf.actuators``) is expressed as
+MuJoCo actuator dynamics that reproduce it step for step:
+
+- first-order hold: the 12 substeps' controls are the ramp prev + (k + 1) / 12 (new - prev),
+  laid out before the call (``hold_controls``);
+- 37.5 Hz low-pass: ``dyntype=filterexact`` with tau = 1 / (2 pi fc), which updates
+  act += (u - act) (1 - exp(-dt / tau)): the pipeline's ZOH-exact filter; ``actearly`` makes the
+  force use the updated act, as the pipeline's PD uses the new filter output;
+- PD: gain kp on act, affine bias -kp q - kd qd;
+- torque limit: ``forcerange`` +-tau_max. The torque-speed derating is not a MuJoCo feature: the
+  substeps run at +-tau_max, and a world whose applied torque left the derated band at some
+  substep (``derating_violations``, through the pipeline's own ``torque_speed_limit``) is run
+  again one substep at a time with forcerange set to that band from the substep's joint speed,
+  which is the pipeline's clip exactly (a clip to a sub-band of +-tau_max);
+- thermal model: integrated after the call from the recorded torques with the pipeline's own
+  ``thermal_step`` (``thermal_substeps``), since temperature does not feed back into physics.
+
+Integrator. The Warp backend's PD torque is explicit (a motor whose ctrl the pipeline computes)
+under ``implicitfast``, which treats only velocity-dependent MuJoCo forces implicitly: joint
+damping and the show servos' kv. Here the PD is a MuJoCo bias, which ``implicitfast`` would
+integrate implicitly too; so this model uses ``Euler`` (implicit joint damping only, the PD
+explicit) and moves the show servos' kv into their joints' damping, which Euler integrates
+implicitly exactly as ``implicitfast`` does a position servo's kv. The two backends then
+integrate the same equations.
+
+Sensors appended after the MJCF's own (whose addresses do not move) record per substep what the
+Warp backend's accumulators read: backbone torques and joint speeds, sole velocities, and foot,
+foot-foot and body contacts.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import warp as wp
+
+from olaf.actuators import thermal_step, torque_speed_limit
+
+# Relative slack of the derating check: the float32 clip against MuJoCo's float64 torque.
+_VIOLATION_RTOL = 1.0e-5
+
+
+@dataclass(frozen=True)
+class NativeLayout:
+    """Where the native model keeps what the simulator reads (index arrays in backbone order)."""
+
+    backbone_actuators: np.ndarray  # actuator ids
+    backbone_act: np.ndarray  # act addresses: the low-pass filter state (empty: no filter)
+    show_dofs: np.ndarray  # the show joints' dofs, whose damping carries the servos' kv
+    show_kv: np.ndarray  # the show servos' kv, one per show dof
+    torque: slice  # sensordata columns: applied backbone torque (15)
+    joint_vel: slice  # backbone joint speeds (15) at the start of the substep
+    foot_vel: slice  # sole velocities, world axes: left xyz, right xyz (6)
+    foot_ground: slice  # contacts found: left foot / ground, right foot / ground (2)
+    foot_foot: int  # left foot / right foot
+    termination: slice  # each termination body / ground
+
+
+def native_spec(
+    robot, lowpass_cutoff_hz: float | None, gains: dict[str, np.ndarray]
+) -> tuple[mujoco.MjSpec, dict]:
+    """The robot's MJCF (params applied) with the backbone as MuJoCo PD actuators, the show servos'
+    kv on their joints, the Euler integrator and the recording sensors. ``gains``: the pipeline's
+    per-actuator kp, kd, tau_max (backbone order). Returns the spec and the sensor names."""
+    from olaf.robot import FEET, TERMINATION_BODIES, build_spec
+
+    spec = build_spec(robot.xml_path, robot.params)
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    backbone = robot.groups["backbone"]
+    for i, name in enumerate(backbone):
+        a = spec.actuator(name)
+        kp, kd, tau = (float(gains[k][i]) for k in ("kp", "kd", "tau_max"))
+        if lowpass_cutoff_hz is None:
+            a.dyntype = mujoco.mjtDyn.mjDYN_NONE
+        else:
+            a.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+            a.dynprm[0] = 1.0 / (2.0 * math.pi * lowpass_cutoff_hz)
+            a.actearly = True
+        a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        a.gainprm[0] = kp
+        a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        a.biasprm[0:3] = [0.0, -kp, -kd]
+        a.ctrllimited = False
+        a.forcelimited = True
+        a.forcerange = [-tau, tau]
+    for name in robot.groups["show"]:
+        a = spec.actuator(name)
+        kv = -float(a.biasprm[2])
+        a.biasprm[2] = 0.0
+        spec.joint(name).damping[0] += kv
+
+    names: dict = {"torque": [], "joint_vel": [], "foot_vel": [], "foot_ground": []}
+    serial = itertools.count()
+
+    def add(kind: str, **kw) -> str:
+        name = f"_olaf_{kind}_{next(serial)}"
+        spec.add_sensor(name=name, **kw)
+        return name
+
+    S, O = mujoco.mjtSensor, mujoco.mjtObj
+    for name in backbone:
+        names["torque"].append(
+            add("torque", type=S.mjSENS_ACTUATORFRC, objtype=O.mjOBJ_ACTUATOR, objname=name)
+        )
+    for name in backbone:
+        names["joint_vel"].append(
+            add("qd", type=S.mjSENS_JOINTVEL, objtype=O.mjOBJ_JOINT, objname=name)
+        )
+    for site in robot.foot_site_ids:
+        names["foot_vel"].append(
+            add(
+                "foot_vel",
+                type=S.mjSENS_FRAMELINVEL,
+                objtype=O.mjOBJ_SITE,
+                objname=robot.model.site(int(site)).name,
+            )
+        )
+
+    def contact(kind: str, body1: str, body2: str) -> str:
+        # data "found" (bit 0), no reduction, one slot: the number of contacts between the two
+        return add(
+            kind,
+            type=S.mjSENS_CONTACT,
+            objtype=O.mjOBJ_BODY,
+            objname=body1,
+            reftype=O.mjOBJ_BODY,
+            refname=body2,
+            intprm=[1, 0, 1],
+        )
+
+    for side in ("left", "right"):
+        names["foot_ground"].append(contact("ground", FEET[side], "world"))
+    names["foot_foot"] = contact("feet", FEET["left"], FEET["right"])
+    names["termination"] = [contact("body", b, "world") for b in TERMINATION_BODIES]
+    return spec, names
+
+
+def native_model(
+    robot, lowpass_cutoff_hz: float | None, gains: dict[str, np.ndarray]
+) -> tuple[mujoco.MjModel, NativeLayout]:
+    """Compile ``native_spec`` and find its addresses."""
+    spec, names = native_spec(robot, lowpass_cutoff_hz, gains)
+    m = spec.compile()
+
+    def columns(sensor_names: list[str]) -> slice:
+        adr = [int(m.sensor(n).adr[0]) for n in sensor_names]
+        dim = int(m.sensor(sensor_names[0]).dim[0])
+        if adr != list(range(adr[0], adr[0] + dim * len(adr), dim)):
+            raise RuntimeError(f"sensors {sensor_names} are not contiguous")
+        return slice(adr[0], adr[0] + dim * len(adr))
+
+    actuators = np.array([m.actuator(n).id for n in robot.groups["backbone"]], dtype=np.int64)
+    show = robot.groups["show"]
+    show_dofs = np.array([m.joint(n).dofadr[0] for n in show], dtype=np.int64)
+    show_kv = np.array([-float(robot.model.actuator(n).biasprm[2]) for n in show])
+    act = m.actuator_actadr[actuators]
+    layout = NativeLayout(
+        backbone_actuators=actuators,
+        backbone_act=act[act >= 0].astype(np.int64),
+        show_dofs=show_dofs,
+        show_kv=show_kv,
+        torque=columns(names["torque"]),
+        joint_vel=columns(names["joint_vel"]),
+        foot_vel=columns(names["foot_vel"]),
+        foot_ground=columns(names["foot_ground"]),
+        foot_foot=int(m.sensor(names["foot_foot"]).adr[0]),
+        termination=columns(names["termination"]),
+    )
+    return m, layout
+
+
+def write_gains(model: mujoco.MjModel, layout: NativeLayout, kp, kd, tau_max) -> None:
+    """One world's backbone PD gains and torque limits (arrays in backbone order)."""
+    ids = layout.backbone_actuators
+    model.actuator_gainprm[ids, 0] = kp
+    model.actuator_biasprm[ids, 1] = -np.asarray(kp)
+    model.actuator_biasprm[ids, 2] = -np.asarray(kd)
+    model.actuator_forcerange[ids, 0] = -np.asarray(tau_max)
+    model.actuator_forcerange[ids, 1] = tau_max
+
+
+def hold_controls(prev: np.ndarray, new: np.ndarray, decimation: int) -> np.ndarray:
+    """(n, decimation, nact) first-order hold: substep k holds prev + (k + 1)/dec (new - prev)."""
+    frac = (np.arange(1, decimation + 1, dtype=np.float64) / decimation)[None, :, None]
+    return prev[:, None, :] + frac * (new - prev)[:, None, :]
+
+
+# ---------------------------------------------------------------------------------------------
+# The pipeline's own math on the recorded substeps (Warp's CPU device, one launch each).
+
+
+@wp.kernel
+def derating_violations(
+    torque: wp.array3d(dtype=float),  # (n, decimation, nact) applied at +-tau_max
+    joint_vel: wp.array3d(dtype=float),  # (n, decimation, nact) at the start of each substep
+    tau_max: wp.array2d(dtype=float),
+    vel_derate: wp.array2d(dtype=float),
+    vel_max: wp.array2d(dtype=float),
+    violated: wp.array(dtype=int),  # out (n,): 1 where some substep left the derated band
+):
+    w, i = wp.tid()
+    for k in range(torque.shape[1]):
+        tau = torque[w, k, i]
+        clipped = torque_speed_limit(
+            tau, joint_vel[w, k, i], tau_max[w, i], vel_derate[w, i], vel_max[w, i]
+        )
+        if wp.abs(clipped - tau) > _VIOLATION_RTOL * tau_max[w, i]:
+            violated[w] = 1
+
+
+@wp.kernel
+def derated_band(
+    joint_vel: wp.array2d(dtype=float),  # (n, nact)
+    tau_max: wp.array2d(dtype=float),
+    vel_derate: wp.array2d(dtype=float),
+    vel_max: wp.array2d(dtype=float),
+    lower: wp.array2d(dtype=float),  # out: the pipeline's clip bounds at these speeds
+    upper: wp.array2d(dtype=float),
+):
+    w, i = wp.tid()
+    big = 2.0 * tau_max[w, i] + 1.0
+    v = joint_vel[w, i]
+    lower[w, i] = torque_speed_limit(-big, v, tau_max[w, i], vel_derate[w, i], vel_max[w, i])
+    upper[w, i] = torque_speed_limit(big, v, tau_max[w, i], vel_derate[w, i], vel_max[w, i])
+
+
+@wp.kernel
+def thermal_substeps(
+    dt: float,
+    torque: wp.array3d(dtype=float),  # (n, decimation, nact) applied torques
+    alpha: wp.array2d(dtype=float),
+    beta: wp.array2d(dtype=float),
+    t_ambient: wp.array2d(dtype=float),
+    temperature: wp.array2d(dtype=float),  # in/out (n, nact)
+    last_torque: wp.array2d(dtype=float),  # out: the last substep's torque
+    torque_sq_mean: wp.array2d(dtype=float),  # out: mean over the substeps of tau^2
+    temperature_rate: wp.array2d(dtype=float),  # out: (T_end - T_start) / policy dt
+):
+    w, i = wp.tid()
+    n = torque.shape[1]
+    t_start = temperature[w, i]
+    t = t_start
+    sq = float(0.0)  # noqa: UP018 (warp: a mutable local needs its type constructor)
+    tau = float(0.0)  # noqa: UP018
+    for k in range(n):
+        tau = torque[w, k, i]
+        sq = sq + tau * tau / float(n)
+        t = thermal_step(t, tau, alpha[w, i], beta[w, i], t_ambient[w, i], dt)
+    temperature[w, i] = t
+    last_torque[w, i] = tau
+    torque_sq_mean[w, i] = sq
+    temperature_rate[w, i] = (t - t_start) / (dt * float(n))

@@ -1,0 +1,124 @@
+"""The two physics backends simulate the same task: C MuJoCo (``sim.backend=mujoco``, the actuator
+pipeline as MuJoCo actuator dynamics) follows MuJoCo-Warp (``sim.backend=warp``, the pipeline's
+kernel in the substep loop) from the same start through the same actions, to float32 precision,
+and the reward terms agree."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from olaf.config import ConfigError
+from olaf.env import OlafEnv
+from olaf.sim import Simulator
+from olaf.sim.backends import resolve_backend
+from olaf.sim.mujoco_sim import MujocoSimulator
+from olaf.sim.native import hold_controls
+from olaf.tasks import load_task
+
+SECONDS = 1.0
+
+
+def _actions(t: int, n: int, dim: int, amplitude: float, rate: float) -> torch.Tensor:
+    phase = torch.arange(dim)[None] * 0.7 + torch.arange(n)[:, None]
+    return amplitude * torch.sin(rate * t + phase)
+
+
+@pytest.fixture(scope="module")
+def pair(robot):
+    """One simulator of each backend, 3 worlds."""
+    return Simulator(robot, 3, device="cpu"), MujocoSimulator(robot, 3, threads=2)
+
+
+def _rollout(sim, steps: int, amplitude: float) -> dict[str, torch.Tensor]:
+    sim.reset(None)
+    q0 = sim.views.q_target.clone()
+    rows: dict[str, list] = {k: [] for k in ("qpos", "qvel", "temperature", "tau2", "dvz2", "feet")}
+    for t in range(steps):
+        sim.step(q0 + _actions(t, sim.num_worlds, q0.shape[1], amplitude, 0.4))
+        v, a = sim.views, sim.accum
+        rows["qpos"].append(v.qpos.clone())
+        rows["qvel"].append(v.qvel.clone())
+        rows["temperature"].append(v.temperature.clone())
+        rows["tau2"].append(a.torque_sq_mean.clone())
+        rows["dvz2"].append(a.foot_dvz_sq_clipped.clone())
+        rows["feet"].append(torch.cat((a.foot_contact.float(), a.foot_vz), 1))
+    return {k: torch.stack(v) for k, v in rows.items()}
+
+
+@pytest.mark.parametrize("amplitude", [0.15, 1.5])
+def test_both_backends_follow_the_same_trajectory_for_a_second(pair, amplitude):
+    """PD holding the stand pose with small target motions (0.15 rad), and large ones (1.5 rad)
+    where the torque-speed derating binds and C MuJoCo re-runs substeps one at a time."""
+    warp, native = pair
+    steps = round(SECONDS / warp.dt)
+    before = native.derated_reruns
+    a, b = _rollout(warp, steps, amplitude), _rollout(native, steps, amplitude)
+    assert not warp.views.diverged.any() and not native.views.diverged.any()
+    torch.testing.assert_close(b["qpos"], a["qpos"], atol=1e-3, rtol=0)
+    torch.testing.assert_close(b["qvel"], a["qvel"], atol=5e-2, rtol=1e-3)
+    torch.testing.assert_close(b["temperature"], a["temperature"], atol=1e-3, rtol=0)
+    torch.testing.assert_close(b["tau2"], a["tau2"], atol=1e-2, rtol=1e-3)
+    torch.testing.assert_close(b["dvz2"], a["dvz2"], atol=1e-4, rtol=1e-2)
+    torch.testing.assert_close(b["feet"], a["feet"], atol=1e-3, rtol=0)
+    if amplitude > 1:
+        assert native.derated_reruns > before  # the exact path ran, and still agrees
+
+
+def test_the_derated_rerun_is_needed_where_the_derating_binds(robot):
+    """Without the re-run (forcerange +-tau_max throughout), large targets leave the Warp
+    backend's trajectory: the check catches a real difference, not a formality."""
+    warp, native = Simulator(robot, 2, device="cpu"), MujocoSimulator(robot, 2, threads=1)
+    native._exact_substeps = lambda worlds: None  # the mutation: derating ignored
+    steps = round(SECONDS / warp.dt)
+    a, b = _rollout(warp, steps, 1.5), _rollout(native, steps, 1.5)
+    assert (b["qpos"] - a["qpos"]).abs().max() > 1e-2
+
+
+@pytest.mark.parametrize("task", ["olaf_stand", "olaf_walk"])
+def test_the_tasks_reward_terms_agree_across_backends(robot, task):
+    """The whole environment on either backend, same seed and actions for a second: the same
+    observations, every reward term and the same terminations."""
+    out = {}
+    for backend in ("warp", "mujoco"):
+        cfg = load_task(task, [f"sim.backend={backend}", "sim.seed=3", "sim.threads=2"])
+        env = OlafEnv(cfg, num_envs=3, device="cpu", robot=robot)
+        rows = []
+        for t in range(round(SECONDS / env.dt)):
+            action = _actions(t, 3, env.num_actions, 0.3, 0.3)
+            obs, reward, terminated, truncated, _ = env.step(action)
+            flags = torch.stack((terminated, truncated), 1).float()
+            terms = env.rewards.last_terms
+            rows.append(torch.cat((obs["critic"], terms, reward[:, None], flags), 1))
+        out[backend] = torch.stack(rows)
+    a, b = out["warp"], out["mujoco"]
+    # each column against its own scale (joint accelerations are ~1e4, rewards ~1e-1); the
+    # finite-difference terms (joint acceleration, foot velocity changes) amplify float32
+    # differences of the state by 1 / dt
+    scale = a.abs().amax(dim=(0, 1)).clamp(min=1.0)
+    relative = (b - a).abs().amax(dim=(0, 1)) / scale
+    assert relative.max() < 5e-3, f"column {int(relative.argmax())}: {float(relative.max()):.2e}"
+    assert relative.median() < 1e-5
+
+
+def test_hold_controls_ramp_from_the_previous_to_the_new_target():
+    prev, new = np.zeros((1, 2)), np.array([[1.2, -2.4]])
+    ramp = hold_controls(prev, new, 12)
+    assert ramp.shape == (1, 12, 2)
+    np.testing.assert_allclose(ramp[0, 0], new[0] / 12)
+    np.testing.assert_allclose(ramp[0, -1], new[0])
+
+
+def test_auto_picks_warp_on_cuda_and_c_mujoco_on_the_cpu():
+    assert resolve_backend("auto", "cuda:0") == "warp"
+    assert resolve_backend("auto", "cpu") == "mujoco"
+    assert resolve_backend("warp", "cpu") == "warp"
+    with pytest.raises(ValueError, match="runs on the CPU"):
+        resolve_backend("mujoco", "cuda:0")
+
+
+def test_a_bad_thread_count_is_one_clear_line(robot):
+    cfg = load_task("olaf_stand", ["sim.backend=mujoco", "sim.threads=0"])
+    with pytest.raises(ConfigError, match="sim.threads=0"):
+        OlafEnv(cfg, num_envs=1, device="cpu", robot=robot)

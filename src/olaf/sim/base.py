@@ -15,6 +15,15 @@ from olaf import worlds as W
 from olaf.actuators import PARAM_NAMES
 
 
+def set_solver_limits(model, iterations: int | None, ls_iterations: int | None) -> None:
+    """The constraint solver's iteration limits on a model (None: keep the MJCF's)."""
+    for name, value in (("iterations", iterations), ("ls_iterations", ls_iterations)):
+        if value is not None:
+            if int(value) < 1:
+                raise ValueError(f"solver {name}={value}: expected at least 1")
+            setattr(model.opt, name, int(value))
+
+
 class SimulatorBase:
     num_worlds: int
     torch_device: torch.device

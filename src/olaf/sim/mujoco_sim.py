@@ -29,7 +29,7 @@ from mujoco import rollout
 from olaf import worlds as W
 from olaf.actuators import DECIMATION, LOWPASS_CUTOFF_HZ, PARAM_NAMES, pipeline_params
 from olaf.sim import native
-from olaf.sim.base import SimulatorBase
+from olaf.sim.base import SimulatorBase, set_solver_limits
 from olaf.sim.fields import DEFAULT_RANDOMIZED, MODEL_FIELDS
 from olaf.sim.simulator import SimulationOverflowError
 
@@ -152,14 +152,7 @@ class MujocoSimulator(SimulatorBase):
 
         params = pipeline_params(robot)
         m, self.layout = native.native_model(robot, lowpass_cutoff_hz, params)
-        for name, value in (
-            ("iterations", solver_iterations),
-            ("ls_iterations", solver_ls_iterations),
-        ):
-            if value is not None:
-                if int(value) < 1:
-                    raise ValueError(f"solver {name}={value}: expected at least 1")
-                setattr(m.opt, name, int(value))
+        set_solver_limits(m, solver_iterations, solver_ls_iterations)
         self.mj_model = m
         self._models = [copy.deepcopy(m) for _ in range(n)]
         self._datas = [mujoco.MjData(m) for _ in range(self.threads)]

@@ -42,7 +42,7 @@ from olaf.actuators import (
     pipeline_params,
 )
 from olaf.sim import kernels
-from olaf.sim.base import SimulatorBase
+from olaf.sim.base import SimulatorBase, set_solver_limits
 from olaf.sim.fields import DEFAULT_RANDOMIZED, batch_sizes, set_const_groups
 
 # Overflow bits that mean "a buffer was too small": the results are wrong, so they raise.
@@ -209,14 +209,7 @@ class Simulator(SimulatorBase):
         mjm = copy.copy(robot.model)
         self.backbone = ActuatorIndex.from_robot(robot)
         mjm.actuator_ctrllimited[self.backbone.ctrl_adr] = 0
-        for name, value in (
-            ("iterations", solver_iterations),
-            ("ls_iterations", solver_ls_iterations),
-        ):
-            if value is not None:
-                if int(value) < 1:
-                    raise ValueError(f"solver {name}={value}: expected at least 1")
-                setattr(mjm.opt, name, int(value))
+        set_solver_limits(mjm, solver_iterations, solver_ls_iterations)
         self.mj_model = mjm
         # Initial data without contacts or constraints (kinematics only): buffer sizes are checked
         # where they matter, in the step (see check), not against one keyframe's contacts.

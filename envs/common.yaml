@@ -12,7 +12,7 @@ sim:
   num_envs: 8192        # the paper's count, on a GPU
   num_envs_cpu: 8       # laptops and CI
   device: auto
-  backend: warp         # warp | mujoco | auto: warp on CUDA, C MuJoCo on the CPU
+  backend: auto         # warp | mujoco | auto: warp on CUDA, C MuJoCo on the CPU
   threads: null         # C MuJoCo's threads; null: every core this process may use
   decimation: 12        # 600 Hz physics, 50 Hz policy
   nconmax: null         # per-world contact / constraint buffers; null: sized from the model

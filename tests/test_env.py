@@ -22,6 +22,15 @@ def env(request):
     return OlafEnv(cfg, num_envs=NUM, device="cpu")
 
 
+def make_diverge(sim, world: int) -> None:
+    """A NaN joint speed in one world's live physics state, whichever backend holds it (C
+    MuJoCo's views are copies of its float64 state)."""
+    if sim.backend == "mujoco":
+        sim._state[world, sim._qvel_cols.start + 7] = float("nan")
+    else:
+        sim.views.qvel[world, 7] = float("nan")
+
+
 def test_observation_groups_have_the_papers_state(env):
     dims = env.observation_dims()
     # p^P 3, theta^P 4, v^R 3, omega^R 3, q 15, qd 15, a_{t-1}, a_{t-2} 30, neck T 3, then g_t
@@ -109,7 +118,7 @@ def test_rough_terrain_gives_the_critic_real_heights():
 
 def test_a_diverged_world_ends_with_zero_reward_not_nan(env):
     env.reset_worlds(torch.arange(NUM))
-    env.sim.views.qvel[3, 7] = float("nan")
+    make_diverge(env.sim, 3)
     _, reward, terminated, _, _ = env.step(torch.zeros(NUM, env.num_actions))
     assert terminated[3] and reward[3] == 0.0
     assert torch.isfinite(reward).all() and torch.isfinite(env.rewards.episode_sums).all()
@@ -285,7 +294,7 @@ def test_stale_inverse_weights_barely_change_a_standing_trajectory(robot):
 def test_the_solver_limits_are_a_config_override_that_leaves_the_shared_model_alone():
     cfg = load_task("olaf_walk", ["sim.solver_iterations=4", "sim.solver_ls_iterations=8"])
     env = OlafEnv(cfg, num_envs=1, device="cpu")
-    assert (env.sim.model.opt.iterations, env.sim.model.opt.ls_iterations) == (4, 8)
+    assert (env.sim.mj_model.opt.iterations, env.sim.mj_model.opt.ls_iterations) == (4, 8)
     assert env.robot.model.opt.iterations == 10  # the MJCF's, for every other simulator
     with pytest.raises(ConfigError, match="solver_iterations=0"):
         OlafEnv(load_task("olaf_walk", ["sim.solver_iterations=0"]), num_envs=1, device="cpu")
@@ -421,7 +430,7 @@ def test_a_world_that_fails_on_its_time_out_step_is_terminated_not_truncated(env
     """No bootstrap from a fall: failure wins over the time-out on the same step."""
     env.reset_worlds(torch.arange(NUM))
     env.episode_step[:] = env.max_episode_steps - 1  # every world's next step is its last
-    env.sim.views.qvel[1, 7] = float("nan")  # world 1 diverges: a failure
+    make_diverge(env.sim, 1)  # world 1 diverges: a failure
     _, _, terminated, truncated, extras = env.step(torch.zeros(NUM, env.num_actions))
     assert terminated.tolist() == [False, True, False, False]
     assert truncated.tolist() == [True, False, True, True]
@@ -506,12 +515,10 @@ def test_walking_commands_stand_still_with_their_probability_and_keep_the_neck_m
 def test_the_walking_task_saturates_each_substeps_foot_velocity_change_at_a_max():
     """The impact term's a_max reaches the simulator's accumulator as a_max * physics dt: the
     paper's saturation is applied where the velocity changes are summed, each substep."""
-    import warp as wp
-
     from olaf.terms.rewards import IMPACT_A_MAX
 
     walk = OlafEnv(load_task("olaf_walk"), num_envs=1, device="cpu")
     a_max = walk.cfg.rewards["impact_reduction"].params.get("a_max", IMPACT_A_MAX)
-    dv_max = wp.to_torch(walk.sim._dv_max).item()
+    dv_max = walk.sim.impact_dv_max
     assert dv_max == pytest.approx(a_max * walk.sim.physics_dt)
     assert dv_max == pytest.approx(a_max / 600.0)

@@ -25,10 +25,13 @@ from olaf.tasks import load_task
 
 NUM = 4
 
+# The recorded step, host-sync checks and launch counts are the MuJoCo-Warp backend's.
+WARP = "sim.backend=warp"
+
 
 def _env(robot, task, *overrides):
     # 0.5 s episodes: time-outs, and so mask resets that land, within the test
-    cfg = load_task(task, ["episode_length_s=0.5", *overrides])
+    cfg = load_task(task, [WARP, "episode_length_s=0.5", *overrides])
     return OlafEnv(
         cfg, num_envs=NUM, device="cpu", robot=robot, health_check_every=0, reset_by_mask=True
     )

@@ -17,11 +17,14 @@ from olaf.tasks import ResetCfg, load_task
 
 NUM = 4
 
+# The recorded step, host-sync checks and launch counts are the MuJoCo-Warp backend's.
+WARP = "sim.backend=warp"
+
 
 @pytest.fixture(scope="module", params=["olaf_stand", "olaf_walk"])
 def env(request, robot):
     """As training builds it: no overflow check inside the step."""
-    cfg = load_task(request.param, ["episode_length_s=1.0"])
+    cfg = load_task(request.param, [WARP, "episode_length_s=1.0"])
     cfg = dataclasses.replace(cfg, reset=ResetCfg(0.0, 0.0, 0.0))
     return OlafEnv(
         cfg, num_envs=NUM, device="cpu", robot=robot, health_check_every=0, reset_by_mask=True
@@ -305,7 +308,7 @@ def test_an_overflow_raises_at_the_end_of_the_training_iteration(robot):
     from olaf.rl.vecenv import OlafVecEnv
     from olaf.train_cfg import ModelCfg, RunnerCfg, TrainCfg
 
-    cfg = load_task("olaf_stand", ["sim.nconmax=4"])  # far too few contacts
+    cfg = load_task("olaf_stand", [WARP, "sim.nconmax=4"])  # far too few contacts
     env = OlafEnv(
         cfg, num_envs=2, device="cpu", robot=robot, health_check_every=0, reset_by_mask=True
     )
@@ -340,7 +343,7 @@ def test_launches_are_counted_per_stage_and_the_mask_reset_is_the_price(env):
 def test_pooled_starts_land_where_worlds_reset_and_are_redrawn_on_schedule(robot):
     """sim.reset_pool_every: the mask reset copies each finished world's pooled draw (command,
     phase, path frame, start pose) in; the pool is drawn again every N steps, in place."""
-    cfg = load_task("olaf_walk", ["episode_length_s=1.0", "sim.reset_pool_every=4"])
+    cfg = load_task("olaf_walk", [WARP, "episode_length_s=1.0", "sim.reset_pool_every=4"])
     env = OlafEnv(
         cfg, num_envs=NUM, device="cpu", robot=robot, health_check_every=0, reset_by_mask=True
     )

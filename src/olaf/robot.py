@@ -59,7 +59,17 @@ class Robot:
     xml_path: Path
     params_path: Path
     groups: dict[str, tuple[str, ...]] = field(default_factory=lambda: dict(GROUPS))
+    # Edits beyond the MJCF and params.yaml (a terrain, ...), each spec -> None in order: what
+    # ``spec()`` replays so that a model derived from this robot is built on the same scene.
+    spec_edits: tuple = ()
     _body_ids: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
+
+    def spec(self) -> mujoco.MjSpec:
+        """A fresh MjSpec that compiles to ``model``: the MJCF, the params and ``spec_edits``."""
+        spec = build_spec(self.xml_path, self.params)
+        for edit in self.spec_edits:
+            edit(spec)
+        return spec
 
     @property
     def joint_names(self) -> tuple[str, ...]:

@@ -112,7 +112,7 @@ class SimCfg:
     device: str = "auto"  # auto: cuda if present, else cpu
     # physics: MuJoCo-Warp (batched kernels, the GPU's) or C MuJoCo (mujoco.rollout on CPU
     # threads, several times faster than Warp's CPU device); auto: warp on CUDA, mujoco on the CPU
-    backend: Literal["auto", "warp", "mujoco"] = "warp"
+    backend: Literal["auto", "warp", "mujoco"] = "auto"
     threads: int | None = None  # C MuJoCo's threads; None: every core this process may use
     decimation: int = 12  # 600 Hz physics under a 50 Hz policy
     nconmax: int | None = None  # contacts per world; None: the simulator's bound for Olaf

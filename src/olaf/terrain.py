@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 import torch
 
-from olaf.robot import Robot, build_spec
+from olaf.robot import Robot
 
 # Critic height samples: a 3 x 3 grid of 5 cm pitch around each sample point.
 _OFFSETS = torch.tensor([(dx, dy) for dx in (-0.05, 0.0, 0.05) for dy in (-0.05, 0.0, 0.05)])
@@ -59,24 +59,32 @@ class Terrain:
         """The robot on this terrain: itself when flat, else a copy with a heightfield floor."""
         if self.is_flat:
             return robot
-        spec = build_spec(robot.xml_path, robot.params)
         n = self.heights.shape[0]
         half = 0.5 * self.cfg.size_m
-        top = float(self.heights.max())
-        spec.add_hfield(
-            name="terrain",
-            size=[half, half, max(top, 1e-3), 0.05],
-            nrow=n,
-            ncol=n,
-            userdata=(self.heights / max(top, 1e-3)).astype(np.float32).ravel().tolist(),
-        )
-        floor = spec.geom("floor")
-        floor.type = mujoco.mjtGeom.mjGEOM_HFIELD
-        floor.hfieldname = "terrain"
-        model = spec.compile()
-        model.hfield_data[:] = (self.heights / max(top, 1e-3)).ravel()
-        # Keyframes stand on z = 0: lift them onto the ground under the origin.
-        model.key_qpos[:, 2] += self._height_np(0.0, 0.0)
+        top = max(float(self.heights.max()), 1e-3)
+        normalized = (self.heights / top).astype(np.float32)
+        lift = self._height_np(0.0, 0.0)
+
+        def add_terrain(spec: mujoco.MjSpec) -> None:
+            spec.add_hfield(
+                name="terrain",
+                size=[half, half, top, 0.05],
+                nrow=n,
+                ncol=n,
+                userdata=normalized.ravel().tolist(),
+            )
+            floor = spec.geom("floor")
+            floor.type = mujoco.mjtGeom.mjGEOM_HFIELD
+            floor.hfieldname = "terrain"
+            # Keyframes stand on z = 0: lift them onto the ground under the origin.
+            for key in spec.keys:
+                qpos = np.array(key.qpos)
+                qpos[2] += lift
+                key.qpos = qpos.tolist()
+
+        robot = dataclasses.replace(robot, spec_edits=(*robot.spec_edits, add_terrain))
+        model = robot.spec().compile()
+        model.hfield_data[:] = normalized.ravel()
         return dataclasses.replace(robot, model=model)
 
     def _height_np(self, x: float, y: float) -> float:

@@ -180,7 +180,7 @@ class MujocoSimulator(SimulatorBase):
         self._foot_body = robot.foot_body_ids.astype(np.int64)
         self._foot_site = robot.foot_site_ids.astype(np.int64)
         self._foot_root = m.body_rootid[self._foot_body].astype(np.int64)
-        self.dv_max = float(impact_dv_max)
+        self.impact_dv_max = float(impact_dv_max)
 
         self._state = np.zeros((n, self._nstate))
         self._control = np.zeros((n, self.decimation, self._ncontrol))
@@ -361,7 +361,8 @@ class MujocoSimulator(SimulatorBase):
         )
         dv2 = np.diff(vz, axis=1) ** 2
         a.foot_dvz_sq.copy_(torch.from_numpy(dv2.sum(axis=1)))
-        a.foot_dvz_sq_clipped.copy_(torch.from_numpy(np.minimum(dv2, self.dv_max**2).sum(axis=1)))
+        clipped = np.minimum(dv2, self.impact_dv_max**2)
+        a.foot_dvz_sq_clipped.copy_(torch.from_numpy(clipped.sum(axis=1)))
         v.ctrl[:, self._bb_ctrl] = a.torque
 
         # health: not finite, too fast, or reset by MuJoCo itself (its bad-state guard restarts
@@ -590,7 +591,7 @@ class MujocoSimulator(SimulatorBase):
 
     def set_impact_dv_max(self, dv_max: float) -> None:
         """Saturation of the per-substep foot velocity change in foot_dvz_sq_clipped (m/s)."""
-        self.dv_max = float(dv_max)
+        self.impact_dv_max = float(dv_max)
 
     # -----------------------------------------------------------------------------------------
     # Health and snapshots.

@@ -69,9 +69,9 @@ def native_spec(
     """The robot's MJCF (params applied) with the backbone as MuJoCo PD actuators, the show servos'
     kv on their joints, the Euler integrator and the recording sensors. ``gains``: the pipeline's
     per-actuator kp, kd, tau_max (backbone order). Returns the spec and the sensor names."""
-    from olaf.robot import FEET, TERMINATION_BODIES, build_spec
+    from olaf.robot import FEET, TERMINATION_BODIES
 
-    spec = build_spec(robot.xml_path, robot.params)
+    spec = robot.spec()
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     backbone = robot.groups["backbone"]
     for i, name in enumerate(backbone):
@@ -148,6 +148,8 @@ def native_model(
     """Compile ``native_spec`` and find its addresses."""
     spec, names = native_spec(robot, lowpass_cutoff_hz, gains)
     m = spec.compile()
+    if m.nhfielddata:  # a terrain: the heights exactly as the robot's model has them
+        m.hfield_data[:] = robot.model.hfield_data
 
     def columns(sensor_names: list[str]) -> slice:
         adr = [int(m.sensor(n).adr[0]) for n in sensor_names]

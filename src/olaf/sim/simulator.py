@@ -166,6 +166,8 @@ class Simulator(SimulatorBase):
             model's).
     """
 
+    backend = "warp"
+
     def __init__(
         self,
         robot,
@@ -657,6 +659,11 @@ class Simulator(SimulatorBase):
 
     # -----------------------------------------------------------------------------------------
     # Forces, parameters, health.
+
+    @property
+    def impact_dv_max(self) -> float:
+        """Saturation of the per-substep foot velocity change (m/s; a host read)."""
+        return float(wp.to_torch(self._dv_max).item())
 
     def set_impact_dv_max(self, dv_max: float) -> None:
         """Saturation of the per-substep foot velocity change in foot_dvz_sq_clipped (m/s)."""

@@ -10,7 +10,7 @@ only_positive_rewards: true
 
 sim:
   num_envs: 8192        # the paper's count, on a GPU
-  num_envs_cpu: 8       # laptops and CI
+  num_envs_cpu: 64      # without a GPU (C MuJoCo): the quick start learns visibly in about a minute
   device: auto
   backend: auto         # warp | mujoco | auto: warp on CUDA, C MuJoCo on the CPU
   threads: null         # C MuJoCo's threads; null: every core this process may use

@@ -108,7 +108,7 @@ class TerrainCfg:
 @dataclass
 class SimCfg:
     num_envs: int = 4096
-    num_envs_cpu: int = 8  # used instead of num_envs when the device is the CPU
+    num_envs_cpu: int = 64  # used instead of num_envs when the device is the CPU
     device: str = "auto"  # auto: cuda if present, else cpu
     # physics: MuJoCo-Warp (batched kernels, the GPU's) or C MuJoCo (mujoco.rollout on CPU
     # threads, several times faster than Warp's CPU device); auto: warp on CUDA, mujoco on the CPU

@@ -61,7 +61,7 @@ class RunnerCfg:
     # Length of the whole run, resumes included; None: the paper's 100k on a GPU,
     # cpu_max_iterations on the CPU.
     max_iterations: int | None = None
-    cpu_max_iterations: int = 50
+    cpu_max_iterations: int = 40
     save_interval: int = 500  # checkpoint every this many iterations (and at the end, on Ctrl-C)
     init_at_random_ep_len: bool = True  # spread the first time-outs over the episode
     check_for_nan: bool = True

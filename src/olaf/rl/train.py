@@ -42,6 +42,8 @@ from olaf.train_cfg import GPU_MAX_ITERATIONS, TrainCfg, max_iterations
 TRAIN_KEYS = tuple(f.name for f in dataclasses.fields(TrainCfg))
 TASK_KEYS = tuple(f.name for f in dataclasses.fields(TaskCfg))
 
+PHYSICS = {"warp": "MuJoCo-Warp", "mujoco": "C MuJoCo"}
+
 
 def split_overrides(overrides: list[str]) -> tuple[list[str], list[str]]:
     """(train overrides, task overrides) by the first key segment; unknown ones say so."""
@@ -180,7 +182,8 @@ def main(argv: list[str]) -> int:
     if main_rank:
         where = f"{dist_info.world_size} processes x " if dist_info.world_size > 1 else ""
         print(
-            f"[{task_cfg.name}] {where}{env.num_envs} worlds on {device}, "
+            f"[{task_cfg.name}] {where}{env.num_envs} worlds on {device} "
+            f"({PHYSICS[env.sim.backend]}), "
             f"{iterations} iterations, seed {train.seed}"
         )
         if small_cpu_run:

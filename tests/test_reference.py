@@ -686,3 +686,51 @@ def test_cache_is_keyed_by_model_and_generator_parameters(robot, tmp_path, capsy
 def test_bench_generator_times_8192_worlds(walk_gen):
     out = bench_generator(8192, generator=walk_gen, device="cpu", repeats=3)
     assert out["n"] == 8192 and 0 < out["seconds"] < 2.0
+
+
+def _moving_stand_command(t: torch.Tensor, ranges: dict) -> torch.Tensor:
+    """A smooth g(t) that sweeps the torso's roll, pitch, yaw and height inside their grid, with
+    the neck still: (len(t), 7)."""
+    names = ("torso_roll", "torso_pitch", "torso_yaw", "torso_height")
+    cols = [torch.zeros_like(t)] * 3
+    for k, name in enumerate(names):
+        lo, hi = ranges[name]
+        mid, half = 0.5 * (lo + hi), 0.4 * (hi - lo)
+        cols.append(mid + half * torch.sin(1.3 * t + k))
+    return torch.stack(cols, 1)
+
+
+def test_the_standing_reference_moves_at_the_rate_of_its_poses_along_a_moving_command(
+    stand_gen,
+):
+    """x_t is consistent while g_t moves: the torso's linear and angular velocity and the joint
+    velocities are the time derivative of the torso position, orientation and joint positions
+    (central finite differences along the same command), not zero."""
+    t = torch.linspace(0.0, 4.0, 81)
+    h = 1e-3
+    ranges = stand_gen.command_ranges
+    g, g_plus, g_minus = (_moving_stand_command(t + d, ranges) for d in (0, h, -h))
+    rate = (g_plus - g_minus) / (2 * h)
+    frame = torch.zeros(len(t), 3)
+    ref = stand_gen(frame, g, g_rate=rate)
+    plus, minus = stand_gen(frame, g_plus), stand_gen(frame, g_minus)
+    fd_pos = (plus.torso_pos - minus.torso_pos) / (2 * h)
+    fd_joint = (plus.joint_pos - minus.joint_pos) / (2 * h)
+    dq = quat_mul(plus.torso_quat, quat_conj(minus.torso_quat))  # rotation over 2h, frame axes
+    fd_ang = 2.0 * dq[:, 1:] * torch.sign(dq[:, :1]) / (2 * h)
+    assert ref.torso_lin_vel.abs().max() > 1e-2 and ref.torso_ang_vel.abs().max() > 1e-2
+    assert ref.joint_vel[:, :12].abs().max() > 1e-1  # the legs move to carry the torso
+    for got, want in ((ref.torso_lin_vel, fd_pos), (ref.torso_ang_vel, fd_ang),
+                      (ref.joint_vel, fd_joint)):
+        scale = want.abs().max()
+        # a few central differences straddle a cell face of the grid, where the slope jumps
+        err = (got - want).abs().max(dim=1).values / scale
+        assert torch.quantile(err, 0.9) < 2e-3, float(torch.quantile(err, 0.9))
+        assert err.max() < 5e-2, float(err.max())
+
+
+def test_a_standing_command_that_holds_still_gives_zero_reference_velocities(stand_gen):
+    g = _moving_stand_command(torch.zeros(3), stand_gen.command_ranges)
+    ref = stand_gen(torch.zeros(3, 3), g, g_rate=torch.zeros_like(g))
+    assert ref.torso_lin_vel.abs().max() == 0 and ref.joint_vel.abs().max() == 0
+    assert ref.torso_ang_vel.abs().max() == 0

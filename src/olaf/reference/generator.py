@@ -15,7 +15,7 @@ import torch
 from olaf.reference import path_frame as pf
 from olaf.reference.library import STAND_FIELDS, WALK_FIELDS, ReferenceLibrary, load_library
 from olaf.reference.params import ReferenceParams
-from olaf.rotations import quat_normalize
+from olaf.rotations import quat_conj, quat_mul, quat_normalize
 
 NECK = slice(0, 3)  # g_t starts with the neck targets (pitch, yaw, roll) for both policies
 
@@ -119,6 +119,15 @@ def _columns(spec: dict[str, int]) -> dict[str, slice]:
     return cols
 
 
+def angular_velocity(q: torch.Tensor, q_rate: torch.Tensor) -> torch.Tensor:
+    """omega (N, 3), in the frame q maps into, of the normalised quaternion q / |q| whose
+    unnormalised form moves at ``q_rate``: omega = 2 vec(dq_hat/dt conj(q_hat))."""
+    norm = q.norm(dim=-1, keepdim=True)
+    q_hat = q / norm
+    q_hat_rate = (q_rate - q_hat * (q_hat * q_rate).sum(-1, keepdim=True)) / norm
+    return 2.0 * quat_mul(q_hat_rate, quat_conj(q_hat))[:, 1:]
+
+
 class _Generator:
     kind: str
     command_names: tuple[str, ...]
@@ -147,8 +156,18 @@ class _Generator:
         return out
 
     def _assemble(
-        self, frame, v: torch.Tensor, cols, g: torch.Tensor, moving: bool, g_rate=None
+        self,
+        frame,
+        v: torch.Tensor,
+        cols,
+        g: torch.Tensor,
+        moving: bool,
+        g_rate=None,
+        v_rate: torch.Tensor | None = None,
     ) -> Reference:
+        """The reference from interpolated library columns ``v``. Velocities: the library's own
+        (``moving``: the walk cycle's), else the rate of the poses ``v_rate`` = dv/dt as g_t
+        moves (standing), else zero (g_t holds still)."""
         n = v.shape[0]
         frame = frame.to(self.dtype, copy=True)  # its own copy: resets write the env's in place
         g_neck = g[:, NECK].to(self.dtype)
@@ -162,14 +181,16 @@ class _Generator:
         quat = quat_normalize(v[:, cols["torso_quat"]])
         torso_pos = v[:, cols["torso_pos"]]
         foot = v[:, cols["foot_pos"]].reshape(n, 2, 3)
-        zeros3 = torch.zeros(n, 3, dtype=self.dtype, device=self.device)
-        lin = v[:, cols["torso_lin_vel"]] if moving else zeros3
-        ang = v[:, cols["torso_ang_vel"]] if moving else zeros3
-        leg_vel = (
-            v[:, cols["leg_vel"]]
-            if moving
-            else torch.zeros(n, 12, dtype=self.dtype, device=self.device)
-        )
+        if moving:
+            lin, ang = v[:, cols["torso_lin_vel"]], v[:, cols["torso_ang_vel"]]
+            leg_vel = v[:, cols["leg_vel"]]
+        elif v_rate is not None:
+            lin = v_rate[:, cols["torso_pos"]]
+            ang = angular_velocity(v[:, cols["torso_quat"]], v_rate[:, cols["torso_quat"]])
+            leg_vel = v_rate[:, cols["leg_pos"]]
+        else:
+            lin = ang = torch.zeros(n, 3, dtype=self.dtype, device=self.device)
+            leg_vel = torch.zeros(n, 12, dtype=self.dtype, device=self.device)
         return Reference(
             torso_pos=torso_pos,
             torso_quat=quat,
@@ -232,9 +253,19 @@ class StandGenerator(_Generator):
         phase: torch.Tensor | None = None,
         g_rate=None,
     ) -> Reference:
-        """``g_rate``: dg/dt (N, 7), for the neck reference's velocity; None: g holds still."""
-        v = self.interp(g[:, 3:7].to(self.dtype))
-        return self._assemble(path_frame, v, self.cols, g, moving=False, g_rate=g_rate)
+        """``g_rate``: dg/dt (N, 7), for the reference's velocities; None: g holds still.
+
+        The torso and leg velocities are the time derivative of the interpolated poses along
+        g_t's motion, d/dt v(g(t)) = dv/dg . dg/dt, taken exactly (forward-mode autodiff of the
+        multilinear interpolation; zero where the grid clamps)."""
+        x = g[:, 3:7].to(self.dtype)
+        if g_rate is None:
+            v, v_rate = self.interp(x), None
+        else:
+            v, v_rate = torch.func.jvp(self.interp, (x,), (g_rate[:, 3:7].to(self.dtype),))
+        return self._assemble(
+            path_frame, v, self.cols, g, moving=False, g_rate=g_rate, v_rate=v_rate
+        )
 
 
 def build_generator(

@@ -218,3 +218,40 @@ def test_foot_sphere_names_say_where_they_sit(robot):
         assert pos["heel_in"][0] < pos["toe_in"][0] and pos["heel_out"][0] < pos["toe_out"][0]
         assert abs(pos["heel_in"][1]) < abs(pos["heel_out"][1])
         assert abs(pos["toe_in"][1]) < abs(pos["toe_out"][1])
+
+
+def _drop_feet(robot, height: float, seconds: float = 0.5):
+    """The robot let go ``height`` above its stand pose, PD holding the pose, one 600 Hz physics
+    step at a time (C MuJoCo, the task's actuator pipeline): the lower sole's height and the
+    soles' vertical speeds after each step."""
+    import torch
+
+    from olaf.sim.mujoco_sim import MujocoSimulator
+
+    sim = MujocoSimulator(robot, 1, threads=1, decimation=1)
+    qpos = torch.tensor(sim.init_qpos, dtype=torch.float32)[None].clone()
+    qpos[0, 2] += height
+    sim.reset(None, qpos=qpos)
+    target = sim.views.q_target.clone()
+    z, vz = [], []
+    for _ in range(round(seconds / sim.physics_dt)):
+        sim.step(target)
+        z.append(sim.views.site_xpos[0, robot.foot_site_ids, 2].min().item())
+        vz.append(sim.accum.foot_vz[0].min().item())
+    return np.array(z), np.array(vz), sim.physics_dt
+
+
+def test_foam_feet_dropped_3cm_stop_within_10ms_sink_a_few_mm_and_do_not_bounce(robot):
+    """The foot snowballs are foam on a hard floor: a touchdown at 0.77 m/s is taken up within
+    a few physics steps, not spread over MuJoCo's default 20 ms, so that the impact term sees a
+    velocity change its saturation (a_max dt = 0.167 m/s per step) can bind."""
+    z, vz, dt = _drop_feet(robot, 0.03)
+    rest = z[-30:].mean()
+    dv = np.diff(vz)
+    touchdown = int(np.argmax(dv > 0.05))  # the first step the fall is braked
+    assert vz[touchdown] < -0.6  # it arrives at about sqrt(2 g h)
+    stopped = touchdown + int(np.argmax(np.abs(vz[touchdown:]) < 0.05))
+    assert (stopped - touchdown) * dt <= 0.010
+    assert rest - z.min() < 0.004  # the foam's compression
+    assert z[touchdown + 1 :].max() - rest < 1e-3  # no bounce
+    assert dv.max() > 100.0 * dt  # a single step's velocity change beyond the term's a_max dt

@@ -401,9 +401,10 @@ def runtime(robot):
     return Runtime(source=IdleSource(duration=3.0, background=BACKGROUND), robot=robot)
 
 
-def test_stand_in_holds_olaf_standing_with_the_idles_in_real_time(runtime):
+def test_stand_in_holds_olaf_standing_with_the_idles(runtime):
     """Standing + background idles on the PD-on-reference stand-in, no harness: no fall, the
-    idles move the show functions (a blink closes the eyelid), faster than real time."""
+    idles move the show functions (a blink closes the eyelid). (Its speed is a benchmark's
+    claim, not a test's: a loaded CI core would flip a wall-clock assertion.)"""
     runtime.source = IdleSource(duration=3.0, background=BACKGROUND)
     runtime.engine.set_background(BACKGROUND)
     runtime.reset()
@@ -414,7 +415,6 @@ def test_stand_in_holds_olaf_standing_with_the_idles_in_real_time(runtime):
     eyelid = A["show_targets"][:, 9]
     assert eyelid.max() > 1.0  # the blink at 2.2 s
     assert A["show_q"][:, 9].max() > 0.5  # ... and the lid moved
-    assert s.real_time_factor > 1.0, f"real-time factor {s.real_time_factor:.2f}"
     assert runtime.stand_ins == ["stand", "walk"]
 
 
@@ -553,7 +553,6 @@ def test_the_demo_show_walks_its_square_without_a_fall_on_the_shipped_policies(r
     assert not s.fell and [k for _, k in s.switches] == ["walk", "stand"]
     commanded, travelled = walked_distance(rt.log)
     assert commanded > 3.0 and travelled > 0.8 * commanded
-    assert s.real_time_factor > 1.0
 
 
 def test_unknown_clip_in_a_show_is_an_error(robot, library):

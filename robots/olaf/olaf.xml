@@ -48,9 +48,13 @@
     <default class="shell">
       <geom contype="2" conaffinity="0" group="1" material="snow"/>
     </default>
+    <!-- The foot snowballs are PU foam on a hard floor: a stiff, critically damped contact
+         (solref 4 ms, 2.4 physics steps, MuJoCo's stable minimum being 2; damping ratio 1: the
+         foam does not bounce). A 3 cm drop compresses it about 3 mm and the sole stops within
+         10 ms (tests/test_robot.py); MuJoCo's default 20 ms spread a touchdown over ~12 steps. -->
     <default class="foot_sphere">
       <geom type="sphere" size="0.025" contype="1" conaffinity="1" group="3" friction="0.8 0.02 0.001"
-            condim="3" material="snow_shade"/>
+            condim="3" solref="0.004 1" material="snow_shade"/>
     </default>
     <default class="mech">
       <geom group="2" material="metal"/>

@@ -213,17 +213,36 @@ def test_a_fall_is_charged_to_the_command_before_its_reset_redrew_it():
     assert metrics.commands_at_falls(fell, command, before).tolist() == [[0.5], [0.3]]
 
 
-def test_sound_level_is_ten_log_of_power():
+def test_the_reward_quantity_level_is_ten_log_of_power():
     rng = np.random.default_rng(0)
     dv = rng.uniform(0, 0.1, size=(50, 3, 2))
     contact = np.ones((50, 3, 2), bool)
     valid = np.ones((50, 3), bool)
-    a = metrics.impact_sound_level_db(dv, contact, valid, 0.02, 12)
-    b = metrics.impact_sound_level_db(10 * dv, contact, valid, 0.02, 12)
+    a = metrics.reward_acceleration_level_db(dv, contact, valid, 0.02, 12)
+    b = metrics.reward_acceleration_level_db(10 * dv, contact, valid, 0.02, 12)
     assert b - a == pytest.approx(10.0)
     contact[:, :, 1] = False  # swing (no contact) does not count
-    c = metrics.impact_sound_level_db(dv, contact, valid, 0.02, 12)
+    c = metrics.reward_acceleration_level_db(dv, contact, valid, 0.02, 12)
     assert c < a
+
+
+def test_halving_every_touchdown_speed_lowers_the_footfall_level_by_6_db():
+    """The velocity model: a footfall's energy goes with its impact speed squared; only the
+    speed just before each touchdown counts, not what the foot does in contact or in swing."""
+    steps, worlds = 100, 2
+    contact = np.zeros((steps, worlds, 2), bool)
+    for start in range(10, steps, 25):  # a touchdown every 0.5 s, each foot
+        contact[start : start + 12, :, 0] = True
+        contact[start + 12 : start + 24, :, 1] = True
+    valid = np.ones((steps, worlds), bool)
+    rng = np.random.default_rng(1)
+    vz = -rng.uniform(0.2, 0.6, size=(steps, worlds, 2))
+    loud = metrics.footfall_sound_level_db(vz, contact, valid, 0.02)
+    quiet = metrics.footfall_sound_level_db(0.5 * vz, contact, valid, 0.02)
+    assert loud - quiet == pytest.approx(20 * np.log10(2))
+    in_contact = vz.copy()
+    in_contact[contact] *= 10.0  # speeds while touching: not the impact
+    assert metrics.footfall_sound_level_db(in_contact, contact, valid, 0.02) == pytest.approx(loud)
 
 
 def test_phase_profile_and_swing_window():
@@ -400,10 +419,10 @@ def test_impact_runs_end_to_end(tiny, tmp_path):
     check_outputs(tmp_path, "im")
     assert r["policies"]["baseline"]["impact_reduction_weight"] == 0.0
     for k in ("baseline", "impact"):
-        assert math.isfinite(r[k]["sound_level_dB"])
+        assert math.isfinite(r[k]["sound_level_dB"]) and math.isfinite(r[k]["reward_level_dB"])
         # both arms saturate at the reward's a_max, the ablation too (its reward never set it)
         assert r[k]["a_max_m_s2"] == 0.5
-        assert r[k]["sound_level_saturated_dB"] < r[k]["sound_level_dB"] - 1.0
+        assert r[k]["reward_level_saturated_dB"] < r[k]["reward_level_dB"] - 1.0
     # one reference for both arms: the heel-toe walk's swing apex at 0.2 m/s, some centimetres
     ref_apex = r["impact"]["reference_peak_swing_height_m"]
     assert r["baseline"]["reference_peak_swing_height_m"] == pytest.approx(ref_apex)

@@ -5,7 +5,7 @@ Experiments (each prints a table, writes JSON, saves docs/figures/eval_<experime
   tracking        CKPT [CKPT ...]       joint-tracking error, falls, velocity, pushes
   thermal-fit     [LOG.csv] [--demo]    fit (alpha, beta, T_ambient); validate on a 10 min log
   thermal-reward  BASELINE THERMAL      neck temperature with and without the thermal reward
-  impact          BASELINE IMPACT       foot velocity, touchdown speed, sound proxy (dB)
+  impact          BASELINE IMPACT       foot velocity, touchdown speed, footfall sound (dB)
   heel-toe        FLAT HEEL_TOE         tracking and foot pitch, flat-foot vs heel-toe reference
   thermal-tradeoff [--discounts ...]    no policy: the level the discounted thermal reward implies
 
@@ -25,7 +25,7 @@ EXPERIMENTS = {  # name: (module, one line)
     "tracking": ("olaf.eval.tracking", "joint-tracking error, falls, velocity, pushes"),
     "thermal-fit": ("olaf.eval.thermal_fit", "fit (alpha, beta, T_ambient) from a log; --demo"),
     "thermal-reward": ("olaf.eval.thermal_reward", "neck temperature with/without the reward"),
-    "impact": ("olaf.eval.impact", "swing profiles, touchdown speed, sound proxy"),
+    "impact": ("olaf.eval.impact", "swing profiles, touchdown speed, footfall sound"),
     "heel-toe": ("olaf.eval.heel_toe", "flat-foot vs heel-toe: tracking, sole pitch"),
     "thermal-tradeoff": ("olaf.eval.thermal_tradeoff", "the level the thermal reward implies"),
 }

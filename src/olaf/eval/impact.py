@@ -1,10 +1,11 @@
 """Foot impact (paper "Foot Impact"): a walking policy trained without the impact-reduction
 reward against one trained with it, walking forward at a fixed command. Over a swing phase: sole
 vertical velocity and height of the reference and both policies (the paper's figure); per
-touchdown: the downward speed just before contact and the impact's velocity change; a sound
-proxy in dB from the feet's accelerations in contact (``metrics.impact_sound_level_db``) and its
-drop (paper: 13.5 dB lower mean sound level over 5 min, by microphone); tracking error for both
-(paper: "largely preserved").
+touchdown: the downward speed just before contact and the impact's velocity change; the footfall
+sound level on the velocity model (``metrics.footfall_sound_level_db``, from the touchdown speeds)
+and its drop (paper: 13.5 dB lower mean sound level over 5 min, by microphone), beside the
+reward's own quantity as a level (``metrics.reward_acceleration_level_db``); tracking error for
+both (paper: "largely preserved").
 """
 
 from __future__ import annotations
@@ -30,12 +31,15 @@ def analyse(a: dict, bins: int) -> dict:
         "tracking": metrics.tracking_error_stats(a["err"], valid),
         "touchdown": td,
         "reference_touchdown_speed_m_s": ref_td["speed_mean_m_s"],
-        "sound_level_dB": metrics.impact_sound_level_db(
+        "sound_level_dB": metrics.footfall_sound_level_db(
+            a["foot_vz"], a["contact"], valid, info["dt"]
+        ),
+        # the reward's own quantity, unsaturated and saturated at its a_max (what the reward
+        # sees): a second column, not the sound measure
+        "reward_level_dB": metrics.reward_acceleration_level_db(
             a["foot_dvz_sq"], a["contact"], valid, info["dt"], info["substeps"]
         ),
-        # the same, each substep's acceleration saturated at the reward's a_max: what the
-        # reward sees; where it sits well below the proxy, spikes the reward cannot feel dominate
-        "sound_level_saturated_dB": metrics.impact_sound_level_db(
+        "reward_level_saturated_dB": metrics.reward_acceleration_level_db(
             a["foot_dvz_sq_clipped"], a["contact"], valid, info["dt"], info["substeps"]
         ),
         "a_max_m_s2": info["a_max"],
@@ -67,11 +71,14 @@ def run(args) -> dict:
             k: {**p.describe(), "impact_reduction_weight": p.reward_weight("impact_reduction")}
             for k, p in (("baseline", baseline), ("impact", impact))
         },
-        "sound_proxy": metrics.impact_sound_level_db.__doc__.split("\n\n")[0].strip(),
+        "sound_measure": metrics.footfall_sound_level_db.__doc__.split("\n\n")[0].strip(),
     }
     for k, a in runs.items():
         out[k] = analyse(a, args.bins)
     out["sound_drop_dB"] = out["baseline"]["sound_level_dB"] - out["impact"]["sound_level_dB"]
+    out["reward_level_drop_dB"] = (
+        out["baseline"]["reward_level_dB"] - out["impact"]["reward_level_dB"]
+    )
     print(table(out))
     report.write_json(out, args.json)
     if not args.no_figure:
@@ -95,14 +102,15 @@ def table(out: dict) -> str:
                 td["speed_p95_m_s"],
                 td["impact_dv_mean_m_s"],
                 r["sound_level_dB"],
-                r["sound_level_saturated_dB"],
+                r["reward_level_dB"],
+                r["reward_level_saturated_dB"],
                 100 * r["peak_swing_height_m"],
                 r["falls"],
             ]
         )
     ref = out["impact"]
     rows.append(
-        ["reference", "", "", ref["reference_touchdown_speed_m_s"], "", "", "", ""]
+        ["reference", "", "", ref["reference_touchdown_speed_m_s"], "", "", "", "", ""]
         + [100 * ref["reference_peak_swing_height_m"], ""]
     )
     text = format_table(
@@ -113,7 +121,8 @@ def table(out: dict) -> str:
             "touchdown speed (m/s)",
             "p95",
             "impact dv (m/s)",
-            "sound proxy (dB re 1 m²/s⁴)",
+            "footfall sound (dB, velocity model)",
+            "reward's quantity (dB re 1 m²/s⁴)",
             f"saturated at {out['impact']['a_max_m_s2']:g} m/s² (dB)",
             "swing apex (cm)",
             "falls",
@@ -122,8 +131,9 @@ def table(out: dict) -> str:
         title="Foot impact: walking at vx = {:.2f} m/s".format(out["impact"]["command"]["vx"]),
     )
     return text + (
-        f"\nsound drop with the reward: {out['sound_drop_dB']:.1f} dB "
-        f"(paper, microphone: {PAPER['sound_drop_dB']} dB)"
+        f"\nfootfall sound drop with the reward (velocity model): {out['sound_drop_dB']:.1f} dB "
+        f"(paper, microphone: {PAPER['sound_drop_dB']} dB); the reward's own quantity drops "
+        f"{out['reward_level_drop_dB']:.1f} dB"
     )
 
 
@@ -157,7 +167,7 @@ def plot(out: dict, runs: dict, bins: int, path):
     ax[0].set_ylabel("left sole v_z (m/s)")
     ax[0].legend(fontsize=8)
     ax[0].set_title(
-        f"Swing phase (shaded: reference swing). Sound proxy drop {out['sound_drop_dB']:.1f} dB "
+        f"Swing phase (shaded: reference swing). Footfall sound drop {out['sound_drop_dB']:.1f} dB "
         f"(paper {PAPER['sound_drop_dB']} dB)",
         fontsize=9,
     )

@@ -175,11 +175,37 @@ def touchdown_speeds(
     }
 
 
-def impact_sound_level_db(
+def footfall_sound_level_db(
+    foot_vz: np.ndarray, contact: np.ndarray, valid: np.ndarray, dt: float
+) -> float:
+    """Footfall sound level on the velocity model: 10 log10 of the mean of (touchdown speed)^2
+    per second of run, in dB re 1 m^2/s^3, from the contacts alone (not a reward's quantity).
+
+    A foot stopped by the same foam on the same floor radiates a pressure pulse whose amplitude
+    scales with its impact speed (the contact time is set by the contact's stiffness, so the
+    deceleration, and with it the radiated pressure, is proportional to the speed; Richards et
+    al., J. Sound Vib. 1979): a footfall's acoustic energy ~ v^2, and the run's mean power ~ the
+    footfalls' sum of v^2 over the run time. Halving every touchdown speed lowers the level by
+    6 dB. The speed is the sole's downward speed at the end of the last policy step before the
+    one in which it touches the ground (``touchdown_speeds``): at most 20 ms before contact, so
+    braking in those last 20 ms is not seen.
+
+    foot_vz: (T, N, 2) sole vertical speeds at the end of each policy step; dt: its length (s).
+    """
+    t, n, f = touchdowns(contact, valid)
+    speed = np.maximum(-foot_vz[t - 1, n, f], 0.0)
+    duration = np.sum(valid) * dt  # world-seconds
+    power = np.sum(speed**2) / max(duration, 1e-12)
+    return 10.0 * math.log10(max(power, 1e-30))
+
+
+def reward_acceleration_level_db(
     foot_dvz_sq: np.ndarray, contact: np.ndarray, valid: np.ndarray, dt: float, substeps: int
 ) -> float:
-    """Sound proxy: 10 log10 of the mean acoustic power, up to a constant, from the feet's
-    vertical accelerations while they touch the ground.
+    """The impact reward's own quantity as a level: 10 log10 of the mean acoustic power, up to a
+    constant, from the feet's vertical accelerations while they touch the ground (an
+    acceleration-noise model; a drop in it is nearly guaranteed by training on it, which is why
+    ``footfall_sound_level_db`` is the sound measure).
 
     Impact noise is dominated by "acceleration noise" (Richards et al., J. Sound Vib. 1979): a
     body stopped abruptly radiates a pressure pulse proportional to its acceleration, so the

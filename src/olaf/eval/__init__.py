@@ -6,8 +6,8 @@
   demo on a richer simulated neck actuator (``olaf.eval.thermal_fit``).
 - ``thermal-reward``: neck temperature with and without the thermal reward, and one hour of the
   look-up protocol (``olaf.eval.thermal_reward``).
-- ``impact``: swing-phase foot velocity and height, touchdown speed, the footfall sound level in dB (velocity model)
-  (``olaf.eval.impact``).
+- ``impact``: swing-phase foot velocity and height, touchdown speed, the footfall sound level
+  in dB on the velocity model (``olaf.eval.impact``).
 - ``heel-toe``: flat-foot against heel-toe reference: tracking and sole pitch
   (``olaf.eval.heel_toe``).
 

@@ -212,7 +212,9 @@ def impact_reduction(env, a_max: float = IMPACT_A_MAX) -> torch.Tensor:
     swing's 10-30 m/s^2 cost 1-10 % of survival on a step and a hard touchdown more. ``a_max``
     saturates each substep's rate (the contact solver's occasional spikes, as the paper says);
     the simulator accumulates the saturated squared velocity changes, sum_k min(dv_k^2,
-    (a_max dt)^2), so the mean squared rate is that sum / (dt^2 * substeps).
+    (a_max dt)^2), so the mean squared rate is that sum / (dt^2 * substeps): Table II's sum
+    over the substeps times 1 / (dt^2 * substeps) = 30,000 at 600 Hz and 12 substeps, i.e.
+    Table III's weight 2.5e-3 acts as 75 on the literal per-physics-step form.
     """
     sim = env.sim
     per_step = sim.physics_dt**2 * sim.decimation

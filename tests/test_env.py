@@ -522,3 +522,11 @@ def test_the_walking_task_saturates_each_substeps_foot_velocity_change_at_a_max(
     dv_max = walk.sim.impact_dv_max
     assert dv_max == pytest.approx(a_max * walk.sim.physics_dt)
     assert dv_max == pytest.approx(a_max / 600.0)
+
+
+@pytest.mark.parametrize("key", ["sim.num_envs_cpu=0", "sim.num_envs_cpu=-4"])
+def test_a_world_count_below_one_is_one_line_naming_the_setting(key):
+    with pytest.raises(ConfigError, match=key.replace("-", "\\-") + ": expected at least 1"):
+        OlafEnv(load_task("olaf_stand", [key]), device="cpu")
+    with pytest.raises(ConfigError, match="num_envs.*=0: expected at least 1"):
+        OlafEnv(load_task("olaf_stand"), num_envs=0, device="cpu")

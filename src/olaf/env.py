@@ -183,8 +183,12 @@ class OlafEnv:
         self.terrain = Terrain(cfg.terrain)
         self.robot = self.terrain.apply(robot or load_robot())
         device = device or (default_device() if cfg.sim.device == "auto" else cfg.sim.device)
+        source = "num_envs (play.py and olaf.eval: --worlds)"
         if num_envs is None:
+            source = "sim.num_envs_cpu" if device == "cpu" else "sim.num_envs"
             num_envs = cfg.sim.num_envs_cpu if device == "cpu" else cfg.sim.num_envs
+        if int(num_envs) < 1:
+            raise ConfigError(f"{source}={num_envs}: expected at least 1 world")
         self.num_envs = int(num_envs)
         torch.manual_seed(cfg.sim.seed)
 

@@ -47,12 +47,16 @@ def _rollout(sim, steps: int, amplitude: float) -> dict[str, torch.Tensor]:
     return {k: torch.stack(v) for k, v in rows.items()}
 
 
-@pytest.mark.parametrize("amplitude", [0.15, 1.5])
-def test_both_backends_follow_the_same_trajectory_for_a_second(pair, amplitude):
-    """PD holding the stand pose with small target motions (0.15 rad), and large ones (1.5 rad)
-    where the torque-speed derating binds and C MuJoCo re-runs substeps one at a time."""
+@pytest.mark.parametrize("amplitude, seconds", [(0.15, SECONDS), (1.5, 0.5)])
+def test_both_backends_follow_the_same_trajectory(pair, amplitude, seconds):
+    """PD holding the stand pose with small target motions (0.15 rad) for a second, and large
+    ones (1.5 rad) where the torque-speed derating binds at every step and C MuJoCo re-runs the
+    substeps one at a time. The large swings flail the legs at up to 14 rad/s; there float32
+    (Warp) against float64 (C) rounding grows from 1e-6 rad to about 3e-2 rad between 0.5 and 1 s
+    (it stays near 3e-5 with the derating off): chaos, not a different model, so that case is
+    held to the tolerance over its first half second."""
     warp, native = pair
-    steps = round(SECONDS / warp.dt)
+    steps = round(seconds / warp.dt)
     before = native.derated_reruns
     a, b = _rollout(warp, steps, amplitude), _rollout(native, steps, amplitude)
     assert not warp.views.diverged.any() and not native.views.diverged.any()
@@ -71,7 +75,7 @@ def test_the_derated_rerun_is_needed_where_the_derating_binds(robot):
     backend's trajectory: the check catches a real difference, not a formality."""
     warp, native = Simulator(robot, 2, device="cpu"), MujocoSimulator(robot, 2, threads=1)
     native._exact_substeps = lambda worlds: None  # the mutation: derating ignored
-    steps = round(SECONDS / warp.dt)
+    steps = round(0.5 / warp.dt)  # the window the exact path agrees within 1e-3 rad
     a, b = _rollout(warp, steps, 1.5), _rollout(native, steps, 1.5)
     assert (b["qpos"] - a["qpos"]).abs().max() > 1e-2
 

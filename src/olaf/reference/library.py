@@ -368,12 +368,13 @@ def _stand_task(args):
 
 
 def _mp_context():
-    """fork where it is safe (no CUDA context in this process: the workers use only numpy and
-    MuJoCo), else spawn (then a calling script needs the usual ``if __name__ == "__main__"``)."""
-    torch = sys.modules.get("torch")
-    cuda_live = torch is not None and torch.cuda.is_available() and torch.cuda.is_initialized()
-    if "fork" in mp.get_all_start_methods() and not cuda_live:
-        return mp.get_context("fork")
+    """forkserver where the platform has it, else spawn: never a plain fork, which copies this
+    process's threads' locks into the workers (C MuJoCo's rollout pool, torch's and CUDA's
+    threads) and has crashed a worker at its first garbage collection. The workers import
+    numpy and MuJoCo afresh (a second or two, once per library build), and the calling script
+    as ``__mp_main__``: a script needs the usual ``if __name__ == "__main__"``."""
+    if "forkserver" in mp.get_all_start_methods():
+        return mp.get_context("forkserver")
     return mp.get_context("spawn")
 
 

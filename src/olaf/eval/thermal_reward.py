@@ -124,6 +124,13 @@ def run(args) -> dict:
     from olaf.eval import report
 
     pols = [Policy(p, args.overrides) for p in args.checkpoints]
+    if len(pols) == 1:
+        return run_long_only(pols[0], args)
+    if len(pols) != 2:
+        raise SystemExit(
+            "error: thermal-reward takes two checkpoints (without the thermal reward, then with "
+            f"it), or one for the long run alone; got {len(pols)}"
+        )
     baseline, thermal = classify(
         pols, lambda p: p.reward_weight("neck_temperature") == 0.0, "trained without the reward"
     )
@@ -161,6 +168,44 @@ def run(args) -> dict:
     report.write_json(out, args.json)
     if not args.no_figure:
         print(f"figure: {plot(out, series, args.figure)}")
+    return out
+
+
+def run_long_only(thermal: Policy, args) -> dict:
+    """The long run alone, for one policy trained with the thermal reward (comparing such
+    policies with each other: settings, seeds). The same protocol and final-minute summary."""
+    from olaf.eval import report
+
+    if thermal.reward_weight("neck_temperature") == 0.0:
+        raise SystemExit(
+            f"error: {thermal.label} was trained without the thermal reward: the long run alone "
+            "is for a policy trained with it"
+        )
+    if args.minutes <= 0:
+        raise SystemExit("error: with one checkpoint only the long run is made: give --minutes > 0")
+    out = {
+        "experiment": "thermal-reward",
+        "paper": PAPER,
+        "protocol": {
+            "neck_pitch_rad": args.pitch,
+            "yaw_amplitude_rad": args.yaw_amplitude,
+            "yaw_period_s": args.yaw_period,
+            "T0_C": args.T0,
+            "worlds": args.worlds,
+        },
+        "policies": {
+            "thermal": {
+                **thermal.describe(),
+                "neck_temperature_weight": thermal.reward_weight("neck_temperature"),
+            }
+        },
+    }
+    s, info = run_protocol(thermal, args, 60.0 * args.minutes, None, "long")
+    out["long"] = final_minute(s, info)
+    print(long_table(out))
+    report.write_json(out, args.json)
+    if not args.no_figure:
+        print(f"figure: {plot(out, {'long': s}, args.figure)}")
     return out
 
 
@@ -207,8 +252,16 @@ def table(out: dict) -> str:
     )
     text += "\npaper: without the reward 100 C within 40 s (stopped); with it a slower rise"
     if "long" in out:
-        r = out["long"]
-        text += "\n\n" + format_table(
+        text += "\n\n" + long_table(out)
+    return text
+
+
+def long_table(out: dict) -> str:
+    """The long run's final minute beside the paper's hour."""
+    from olaf.eval.report import format_table
+
+    r = out["long"]
+    return format_table(
             [
                 "run",
                 "minutes",
@@ -246,18 +299,19 @@ def table(out: dict) -> str:
             ],
             title="Long run, final minute",
         )
-    return text
 
 
 def plot(out: dict, series: dict, path):
     from olaf.eval import report
 
     plt = report.pyplot()
-    rows = 4 if "long" in series else 3
-    fig, ax = plt.subplots(rows, 1, figsize=(9, 2.3 * rows), constrained_layout=True)
+    compared = [k for k in ("baseline", "thermal") if k in series]
+    rows = (3 if compared else 0) + (1 if "long" in series else 0)
+    fig, ax = plt.subplots(rows, 1, figsize=(9, 2.3 * rows), constrained_layout=True, squeeze=False)
+    ax = ax[:, 0] if compared else [None, None, None, ax[0, 0]]
     colors = {"thermal": "magenta", "baseline": "tab:blue"}
     names = {"thermal": "with thermal reward", "baseline": "without"}
-    for key in ("baseline", "thermal"):
+    for key in compared:
         s = series[key]
         ax[0].plot(s["t"], s["T"], color=colors[key], label=names[key])
         ax[1].plot(s["t"], s["err_all"], color=colors[key])
@@ -265,13 +319,14 @@ def plot(out: dict, series: dict, path):
         k = 25  # 0.5 s means: tau^2 ripples at the policy rate
         m = len(s["tau_sq"]) // k * k
         ax[2].plot(s["t"][:m:k], s["tau_sq"][:m].reshape(-1, k).mean(1), color=colors[key])
-    ax[0].axhline(80.0, color="k", lw=0.8, ls="--")
-    ax[0].axhline(STOP_C, color="r", lw=0.8, ls=":")
-    ax[0].set_ylabel("neck pitch T (°C)")
-    ax[0].legend(fontsize=8)
-    ax[1].set_ylabel("|q - q_hat| (rad)\nall (solid), neck (dotted)")
-    ax[2].set_ylabel("neck pitch tau² (N² m²)")
-    ax[2].set_xlabel("time (s)")
+    if compared:
+        ax[0].axhline(80.0, color="k", lw=0.8, ls="--")
+        ax[0].axhline(STOP_C, color="r", lw=0.8, ls=":")
+        ax[0].set_ylabel("neck pitch T (°C)")
+        ax[0].legend(fontsize=8)
+        ax[1].set_ylabel("|q - q_hat| (rad)\nall (solid), neck (dotted)")
+        ax[2].set_ylabel("neck pitch tau² (N² m²)")
+        ax[2].set_xlabel("time (s)")
     if "long" in series:
         s = series["long"]
         tm = s["t"] / 60.0
@@ -299,10 +354,11 @@ def plot(out: dict, series: dict, path):
 def add_arguments(p) -> None:
     p.add_argument(
         "checkpoints",
-        nargs=2,
+        nargs="+",
         metavar="CKPT",
         help="standing policies: without the thermal reward, then with it (the "
-        "configs decide when they differ in rewards.neck_temperature.weight)",
+        "configs decide when they differ in rewards.neck_temperature.weight); or one "
+        "policy trained with it, for the long run alone",
     )
     p.add_argument("--seconds", type=float, default=120.0, help="comparison length")
     p.add_argument(

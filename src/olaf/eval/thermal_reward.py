@@ -137,22 +137,10 @@ def run(args) -> dict:
     out = {
         "experiment": "thermal-reward",
         "paper": PAPER,
-        "protocol": {
-            "neck_pitch_rad": args.pitch,
-            "yaw_amplitude_rad": args.yaw_amplitude,
-            "yaw_period_s": args.yaw_period,
-            "T0_C": args.T0,
-            "worlds": args.worlds,
-        },
+        "protocol": protocol_of(args),
         "policies": {
-            "baseline": {
-                **baseline.describe(),
-                "neck_temperature_weight": baseline.reward_weight("neck_temperature"),
-            },
-            "thermal": {
-                **thermal.describe(),
-                "neck_temperature_weight": thermal.reward_weight("neck_temperature"),
-            },
+            "baseline": described(baseline),
+            "thermal": described(thermal),
         },
     }
     series = {}
@@ -171,6 +159,21 @@ def run(args) -> dict:
     return out
 
 
+def protocol_of(args) -> dict:
+    return {
+        "neck_pitch_rad": args.pitch,
+        "yaw_amplitude_rad": args.yaw_amplitude,
+        "yaw_period_s": args.yaw_period,
+        "T0_C": args.T0,
+        "worlds": args.worlds,
+    }
+
+
+def described(policy: Policy) -> dict:
+    weight = policy.reward_weight("neck_temperature")
+    return {**policy.describe(), "neck_temperature_weight": weight}
+
+
 def run_long_only(thermal: Policy, args) -> dict:
     """The long run alone, for one policy trained with the thermal reward (comparing such
     policies with each other: settings, seeds). The same protocol and final-minute summary."""
@@ -186,19 +189,8 @@ def run_long_only(thermal: Policy, args) -> dict:
     out = {
         "experiment": "thermal-reward",
         "paper": PAPER,
-        "protocol": {
-            "neck_pitch_rad": args.pitch,
-            "yaw_amplitude_rad": args.yaw_amplitude,
-            "yaw_period_s": args.yaw_period,
-            "T0_C": args.T0,
-            "worlds": args.worlds,
-        },
-        "policies": {
-            "thermal": {
-                **thermal.describe(),
-                "neck_temperature_weight": thermal.reward_weight("neck_temperature"),
-            }
-        },
+        "protocol": protocol_of(args),
+        "policies": {"thermal": described(thermal)},
     }
     s, info = run_protocol(thermal, args, 60.0 * args.minutes, None, "long")
     out["long"] = final_minute(s, info)

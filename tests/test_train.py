@@ -129,7 +129,7 @@ def test_ctrl_c_saves_and_resume_continues_iteration_optimizer_normalizer(tmp_pa
     assert proc.returncode == 0, text[-3000:]
     assert "no GPU: small CPU defaults" in text  # no runner.max_iterations given on a CPU
     assert "SIGINT: finishing this iteration" in text, text
-    n = int(re.search(r"stopped after iteration (\d+)/50", text).group(1))  # 1 or 2: a race
+    n = int(re.search(r"stopped after iteration (\d+)/\d+", text).group(1))  # 1 or 2: a race
     (run_dir,) = (tmp_path / "olaf_walk").iterdir()
     assert f"checkpoint {run_dir / f'model_{n}.pt'}" in text and not list(run_dir.glob("*.tmp"))
 

@@ -140,6 +140,7 @@ def bench_env(
         torch._dynamo.reset()
     # as training runs it: no overflow check inside the step; one at the end (below)
     overrides = [
+        "sim.backend=warp",  # this benchmark measures MuJoCo-Warp against its own bare step
         *overrides,
         f"sim.compile={str(compiled).lower()}",
         f"sim.cuda_graph={str(cuda_graph).lower()}",

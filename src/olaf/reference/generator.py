@@ -78,37 +78,61 @@ class GridInterpolator:
         self.strides = list(reversed(strides))
         self.quat_cols = quat_cols
 
-    def _cell(self, x: torch.Tensor, axis: int):
+    def _cell(self, x: torch.Tensor, axis: int, rate: torch.Tensor | None = None):
+        """Cell indices, the weight w of the upper corner, and dw/dt for coordinates moving at
+        ``rate`` (zero where the grid clamps them: the clamped value does not move)."""
         g = self.axes[axis]
+        inside = (x >= g[0]) & (x <= g[-1])
         x = x.clamp(g[0], g[-1])
         i = (torch.searchsorted(g, x.contiguous(), right=True) - 1).clamp(0, len(g) - 2)
-        w = (x - g[i]) / (g[i + 1] - g[i])
-        return i, i + 1, w
+        width = g[i + 1] - g[i]
+        w = (x - g[i]) / width
+        w_rate = None if rate is None else torch.where(inside, rate / width, 0.0)
+        return i, i + 1, w, w_rate
 
-    def __call__(self, coords: torch.Tensor, phase: torch.Tensor | None = None) -> torch.Tensor:
-        cells = [self._cell(coords[:, a], a) for a in range(len(self.axes))]
+    def __call__(
+        self,
+        coords: torch.Tensor,
+        phase: torch.Tensor | None = None,
+        rate: torch.Tensor | None = None,
+    ):
+        """The interpolated rows (N, D); with ``rate`` (N, k), dcoords/dt, also their time
+        derivative (N, D) along that motion, exact within a cell (the product rule on the
+        corner weights; the phase, if any, held still)."""
+        axes = range(len(self.axes))
+        cells = [self._cell(coords[:, a], a, None if rate is None else rate[:, a]) for a in axes]
         if self.periodic:
             n = self.shape[-1]
             s = torch.remainder(phase, 1.0) * n
             i0 = torch.floor(s).long()
             w = s - i0
             i0 = torch.remainder(i0, n)
-            cells.append((i0, torch.remainder(i0 + 1, n), w))
+            cells.append((i0, torch.remainder(i0 + 1, n), w, None if rate is None else 0.0 * w))
         # all 2^k corners at once: index and weight (C, N), one gather (C, N, D), one reduction
         index = torch.zeros((), dtype=torch.long, device=self.table.device)
         weight = torch.ones((), dtype=self.table.dtype, device=self.table.device)
-        for a, (lo, hi, w) in enumerate(cells):
-            index = index[..., None, :] if a else index
-            weight = weight[..., None, :] if a else weight
+        weight_rate = torch.zeros((), dtype=self.table.dtype, device=self.table.device)
+        for a, (lo, hi, w, w_rate) in enumerate(cells):
+            if a:
+                index, weight = index[..., None, :], weight[..., None, :]
+                if rate is not None:
+                    weight_rate = weight_rate[..., None, :]
             index = (index + torch.stack((lo, hi)) * self.strides[a]).reshape(-1, lo.shape[0])
-            weight = (weight * torch.stack((1 - w, w))).reshape(-1, lo.shape[0])
+            corners = torch.stack((1 - w, w))
+            if rate is not None:
+                weight_rate = weight_rate * corners + weight * torch.stack((-w_rate, w_rate))
+                weight_rate = weight_rate.reshape(-1, lo.shape[0])
+            weight = (weight * corners).reshape(-1, lo.shape[0])
         v = self.table[index]
         out = torch.einsum("cn,cnd->nd", weight, v)
+        out_rate = None if rate is None else torch.einsum("cn,cnd->nd", weight_rate, v)
         if self.quat_cols is not None:  # blend the quaternions in one hemisphere
             q = v[..., self.quat_cols]
             sign = torch.where((q * q[:1]).sum(-1) < 0, -1.0, 1.0)
             out[:, self.quat_cols] = torch.einsum("cn,cnd->nd", weight * sign, q)
-        return out
+            if out_rate is not None:
+                out_rate[:, self.quat_cols] = torch.einsum("cn,cnd->nd", weight_rate * sign, q)
+        return out if rate is None else (out, out_rate)
 
 
 def _columns(spec: dict[str, int]) -> dict[str, slice]:
@@ -256,13 +280,13 @@ class StandGenerator(_Generator):
         """``g_rate``: dg/dt (N, 7), for the reference's velocities; None: g holds still.
 
         The torso and leg velocities are the time derivative of the interpolated poses along
-        g_t's motion, d/dt v(g(t)) = dv/dg . dg/dt, taken exactly (forward-mode autodiff of the
-        multilinear interpolation; zero where the grid clamps)."""
+        g_t's motion, d/dt v(g(t)) = dv/dg . dg/dt, exact within a grid cell (the
+        interpolation's own derivative; zero where the grid clamps)."""
         x = g[:, 3:7].to(self.dtype)
         if g_rate is None:
             v, v_rate = self.interp(x), None
         else:
-            v, v_rate = torch.func.jvp(self.interp, (x,), (g_rate[:, 3:7].to(self.dtype),))
+            v, v_rate = self.interp(x, rate=g_rate[:, 3:7].to(self.dtype))
         return self._assemble(
             path_frame, v, self.cols, g, moving=False, g_rate=g_rate, v_rate=v_rate
         )

@@ -44,14 +44,20 @@ DEFAULT_RANDOMIZED = (
 )
 
 
-def batch_sizes(fields, num_worlds: int, model) -> dict[str, int]:
-    """put_model batch sizes for the randomized fields and the derived constants they need."""
-    out = {}
+def check_randomizable(fields) -> None:
+    """KeyError naming the first field that no backend can give one value per world."""
     for name in fields:
         if name not in MODEL_FIELDS:
             raise KeyError(
                 f"model field {name!r} is not randomizable; known: {sorted(MODEL_FIELDS)}"
             )
+
+
+def batch_sizes(fields, num_worlds: int, model) -> dict[str, int]:
+    """put_model batch sizes for the randomized fields and the derived constants they need."""
+    check_randomizable(fields)
+    out = {}
+    for name in fields:
         out[name] = num_worlds
         for derived in MODEL_FIELDS[name][1]:
             if getattr(model, derived).size:  # e.g. no tendons: nothing to batch

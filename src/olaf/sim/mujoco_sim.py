@@ -30,7 +30,7 @@ from olaf import worlds as W
 from olaf.actuators import DECIMATION, LOWPASS_CUTOFF_HZ, PARAM_NAMES, pipeline_params
 from olaf.sim import native
 from olaf.sim.base import SimulatorBase, set_solver_limits
-from olaf.sim.fields import DEFAULT_RANDOMIZED, MODEL_FIELDS
+from olaf.sim.fields import DEFAULT_RANDOMIZED, MODEL_FIELDS, check_randomizable
 from olaf.sim.simulator import SimulationOverflowError
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -144,11 +144,7 @@ class MujocoSimulator(SimulatorBase):
         self._ids_cache = {}
         self.graph = None  # the interface's "no recorded step"
         self.randomized_fields = tuple(randomized_fields)
-        for name in self.randomized_fields:
-            if name not in MODEL_FIELDS:
-                raise KeyError(
-                    f"model field {name!r} is not randomizable; known: {sorted(MODEL_FIELDS)}"
-                )
+        check_randomizable(self.randomized_fields)
 
         params = pipeline_params(robot)
         m, self.layout = native.native_model(robot, lowpass_cutoff_hz, params)

@@ -136,7 +136,7 @@ class MujocoSimulator(SimulatorBase):
         self.dt = self.physics_dt * self.decimation
         self.qvel_limit = float(qvel_limit)
         self.check_every = int(check_every)
-        self.threads = int(threads) if threads else available_threads()
+        self.threads = available_threads() if threads is None else int(threads)
         if self.threads < 1:
             raise ValueError(f"threads={threads}: expected at least 1")
         self._host_steps = 0
@@ -164,7 +164,7 @@ class MujocoSimulator(SimulatorBase):
         self._qpos_cols = slice(1, 1 + m.nq)
         self._qvel_cols = slice(1 + m.nq, 1 + m.nq + m.nv)
         self._act_cols = slice(1 + m.nq + m.nv, 1 + m.nq + m.nv + m.na)
-        self._check_state_layout(d0)
+        self._check_state_layout()
 
         bb = self.layout.backbone_actuators
         self._bb_ctrl = bb
@@ -190,7 +190,7 @@ class MujocoSimulator(SimulatorBase):
     # -----------------------------------------------------------------------------------------
     # Construction helpers.
 
-    def _check_state_layout(self, d: mujoco.MjData) -> None:
+    def _check_state_layout(self) -> None:
         m = self.mj_model
         probe = mujoco.MjData(m)
         probe.qpos[:] = np.arange(m.nq) + 1.0
@@ -394,7 +394,7 @@ class MujocoSimulator(SimulatorBase):
     def _exact_substeps(self, worlds: np.ndarray) -> None:
         """Run these worlds' substeps again one at a time, each with forcerange set to the
         derated band at its starting joint speeds: the pipeline's clip, exactly."""
-        lay, dec = self.layout, self.decimation
+        dec = self.decimation
         models = [self._models[w] for w in worlds]
         k_worlds = len(worlds)
         state = self._state[worlds].copy()
@@ -404,9 +404,9 @@ class MujocoSimulator(SimulatorBase):
         qd = wp.zeros((k_worlds, len(self._bb_ctrl)), dtype=float, device="cpu")
         lower = wp.zeros_like(qd)
         upper = wp.zeros_like(qd)
-        rows = {k: wp.array(self.params[k].numpy()[worlds]) for k in ("tau_max", "vel_derate")}
-        rows["vel_max"] = wp.array(self.params["vel_max"].numpy()[worlds])
-        ids = lay.backbone_actuators
+        names = ("tau_max", "vel_derate", "vel_max")
+        rows = {k: wp.array(self.params[k].numpy()[worlds]) for k in names}
+        ids = self._bb_ctrl
         for k in range(dec):
             qd.numpy()[:] = state[:, self._qvel_cols][:, self._bb_dof]
             wp.launch(
@@ -529,9 +529,9 @@ class MujocoSimulator(SimulatorBase):
             v.temperature[t] = self.params["thermal_T_ambient"][t]
         else:
             v.temperature[t] = self._rows_of(torch.as_tensor(temperature), sel).float()
-        for x in (a.torque, a.torque_sq_mean, a.temperature_rate, a.foot_dvz_sq):
+        for x in (a.torque, a.torque_sq_mean, a.temperature_rate, a.foot_dvz_sq,
+                  a.foot_dvz_sq_clipped):
             x[t] = 0.0
-        a.foot_dvz_sq_clipped[t] = 0.0
         a.foot_contact[t] = False
         a.foot_foot_contact[t] = False
         a.termination_contact[t] = False

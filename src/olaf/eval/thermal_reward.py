@@ -121,30 +121,39 @@ def final_minute(series: dict, info: dict) -> dict:
 
 
 def run(args) -> dict:
+    """Two policies: the comparison, then the long run of the thermal one; one policy trained
+    with the reward: its long run alone (comparing settings or seeds of the thermal policy)."""
     from olaf.eval import report
 
     pols = [Policy(p, args.overrides) for p in args.checkpoints]
-    if len(pols) == 1:
-        return run_long_only(pols[0], args)
-    if len(pols) != 2:
+    if len(pols) == 2:
+        baseline, thermal = classify(
+            pols, lambda p: p.reward_weight("neck_temperature") == 0.0, "trained without the reward"
+        )
+        compared = {"baseline": baseline, "thermal": thermal}
+    elif len(pols) == 1:
+        (thermal,), compared = pols, {}
+        if thermal.reward_weight("neck_temperature") == 0.0:
+            raise SystemExit(
+                f"error: {thermal.label} was trained without the thermal reward: the long run "
+                "alone is for a policy trained with it"
+            )
+        if args.minutes <= 0:
+            raise SystemExit("error: with one checkpoint only the long run is made: --minutes > 0")
+    else:
         raise SystemExit(
             "error: thermal-reward takes two checkpoints (without the thermal reward, then with "
             f"it), or one for the long run alone; got {len(pols)}"
         )
-    baseline, thermal = classify(
-        pols, lambda p: p.reward_weight("neck_temperature") == 0.0, "trained without the reward"
-    )
     out = {
         "experiment": "thermal-reward",
         "paper": PAPER,
         "protocol": protocol_of(args),
-        "policies": {
-            "baseline": described(baseline),
-            "thermal": described(thermal),
-        },
+        "policies": {k: described(p) for k, p in (compared or {"thermal": thermal}).items()},
     }
     series = {}
-    for key, pol, stop in (("baseline", baseline, STOP_C), ("thermal", thermal, None)):
+    for key, pol in compared.items():
+        stop = STOP_C if key == "baseline" else None
         s, info = run_protocol(pol, args, args.seconds, stop, f"{key} {pol.label}")
         series[key] = s
         out[key] = summarize(s, info)
@@ -174,33 +183,6 @@ def described(policy: Policy) -> dict:
     return {**policy.describe(), "neck_temperature_weight": weight}
 
 
-def run_long_only(thermal: Policy, args) -> dict:
-    """The long run alone, for one policy trained with the thermal reward (comparing such
-    policies with each other: settings, seeds). The same protocol and final-minute summary."""
-    from olaf.eval import report
-
-    if thermal.reward_weight("neck_temperature") == 0.0:
-        raise SystemExit(
-            f"error: {thermal.label} was trained without the thermal reward: the long run alone "
-            "is for a policy trained with it"
-        )
-    if args.minutes <= 0:
-        raise SystemExit("error: with one checkpoint only the long run is made: give --minutes > 0")
-    out = {
-        "experiment": "thermal-reward",
-        "paper": PAPER,
-        "protocol": protocol_of(args),
-        "policies": {"thermal": described(thermal)},
-    }
-    s, info = run_protocol(thermal, args, 60.0 * args.minutes, None, "long")
-    out["long"] = final_minute(s, info)
-    print(long_table(out))
-    report.write_json(out, args.json)
-    if not args.no_figure:
-        print(f"figure: {plot(out, {'long': s}, args.figure)}")
-    return out
-
-
 def _t(x) -> str:
     return "not reached" if x is None else f"{x:.1f}"
 
@@ -208,6 +190,8 @@ def _t(x) -> str:
 def table(out: dict) -> str:
     from olaf.eval.report import format_table
 
+    if "baseline" not in out:  # one policy: its long run alone
+        return long_table(out)
     rows = []
     for key in ("baseline", "thermal"):
         r = out[key]

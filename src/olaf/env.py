@@ -368,7 +368,6 @@ class OlafEnv:
     def _use_cuda_graph(self, wanted: bool) -> bool:
         if not wanted:
             return False
-
         if self.device.type != "cuda":
             raise ConfigError(f"sim.cuda_graph=true needs a CUDA device, not {self.device}")
         if not self.reset_by_mask:

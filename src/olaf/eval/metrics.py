@@ -154,6 +154,11 @@ def touchdowns(contact: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, ...]
     return t + 1, n, f
 
 
+def speed_before(foot_vz: np.ndarray, t: np.ndarray, n: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Each touchdown's downward sole speed at the end of the policy step before it (>= 0)."""
+    return np.maximum(-foot_vz[t - 1, n, f], 0.0)
+
+
 def touchdown_speeds(
     foot_vz: np.ndarray, foot_dvz_sq: np.ndarray, contact: np.ndarray, valid: np.ndarray
 ) -> dict:
@@ -164,7 +169,7 @@ def touchdown_speeds(
     t, n, f = touchdowns(contact, valid)
     keep = t + 1 < len(foot_vz)
     t, n, f = t[keep], n[keep], f[keep]
-    speed = np.maximum(-foot_vz[t - 1, n, f], 0.0)
+    speed = speed_before(foot_vz, t, n, f)
     dv = np.sqrt(foot_dvz_sq[t, n, f] + foot_dvz_sq[t + 1, n, f])
     return {
         "touchdowns": int(len(t)),
@@ -192,8 +197,7 @@ def footfall_sound_level_db(
 
     foot_vz: (T, N, 2) sole vertical speeds at the end of each policy step; dt: its length (s).
     """
-    t, n, f = touchdowns(contact, valid)
-    speed = np.maximum(-foot_vz[t - 1, n, f], 0.0)
+    speed = speed_before(foot_vz, *touchdowns(contact, valid))
     duration = np.sum(valid) * dt  # world-seconds
     power = np.sum(speed**2) / max(duration, 1e-12)
     return 10.0 * math.log10(max(power, 1e-30))

@@ -57,3 +57,14 @@ def sim2(robot):
     from olaf.sim import Simulator
 
     return Simulator(robot, 2, device="cpu")
+
+
+def assert_one_line_error(out: subprocess.CompletedProcess, *needles: str) -> str:
+    """Exit status 2, no traceback, the last stderr line is the message and has the needles."""
+    assert out.returncode == 2, (out.returncode, out.stdout[-1500:], out.stderr[-3000:])
+    assert "Traceback" not in out.stderr, out.stderr[-3000:]
+    line = out.stderr.strip().splitlines()[-1]
+    assert line.startswith("error: "), out.stderr
+    for n in needles:
+        assert n in line, (n, line)
+    return line

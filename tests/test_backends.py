@@ -122,7 +122,6 @@ def test_auto_picks_warp_on_cuda_and_c_mujoco_on_the_cpu():
         resolve_backend("mujoco", "cuda:0")
 
 
-def test_a_bad_thread_count_is_one_clear_line(robot):
-    cfg = load_task("olaf_stand", ["sim.backend=mujoco", "sim.threads=0"])
-    with pytest.raises(ConfigError, match="sim.threads=0"):
-        OlafEnv(cfg, num_envs=1, device="cpu", robot=robot)
+def test_a_bad_thread_count_is_one_clear_line():
+    with pytest.raises(ConfigError, match="sim.threads=0: expected at least 1"):
+        load_task("olaf_stand", ["sim.backend=mujoco", "sim.threads=0"])

@@ -296,8 +296,8 @@ def test_the_solver_limits_are_a_config_override_that_leaves_the_shared_model_al
     env = OlafEnv(cfg, num_envs=1, device="cpu")
     assert (env.sim.mj_model.opt.iterations, env.sim.mj_model.opt.ls_iterations) == (4, 8)
     assert env.robot.model.opt.iterations == 10  # the MJCF's, for every other simulator
-    with pytest.raises(ConfigError, match="solver_iterations=0"):
-        OlafEnv(load_task("olaf_walk", ["sim.solver_iterations=0"]), num_envs=1, device="cpu")
+    with pytest.raises(ConfigError, match="sim.solver_iterations=0"):
+        load_task("olaf_walk", ["sim.solver_iterations=0"])
 
 
 def test_policy_observation_is_the_critics_plus_bounded_noise_then_scaled_and_clipped():
@@ -527,6 +527,6 @@ def test_the_walking_task_saturates_each_substeps_foot_velocity_change_at_a_max(
 @pytest.mark.parametrize("key", ["sim.num_envs_cpu=0", "sim.num_envs_cpu=-4"])
 def test_a_world_count_below_one_is_one_line_naming_the_setting(key):
     with pytest.raises(ConfigError, match=key.replace("-", "\\-") + ": expected at least 1"):
-        OlafEnv(load_task("olaf_stand", [key]), device="cpu")
+        load_task("olaf_stand", [key])
     with pytest.raises(ConfigError, match="num_envs.*=0: expected at least 1"):
         OlafEnv(load_task("olaf_stand"), num_envs=0, device="cpu")

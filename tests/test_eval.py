@@ -407,13 +407,17 @@ def test_thermal_reward_runs_end_to_end_and_tells_the_policies_apart(tiny, tmp_p
 def test_thermal_reward_with_one_policy_runs_the_long_protocol_alone(tiny, tmp_path, capsys):
     """Two settings of a thermal policy compare on the long run without a baseline; a policy
     trained without the reward is refused for it."""
-    r = run_eval("thermal-reward", tiny["stand"], "--minutes", 0.05, "--worlds", 1,
-                 *outputs(tmp_path, "th1"))
+    r = run_eval(
+        "thermal-reward", tiny["stand"], "--minutes", 0.05, "--worlds", 1, *outputs(tmp_path, "th1")
+    )
     assert "Long run, final minute" in capsys.readouterr().out
     assert set(check_outputs(tmp_path, "th1")["policies"]) == {"thermal"}
     assert r["long"]["minutes"] == pytest.approx(0.05) and "baseline" not in r
     with pytest.raises(SystemExit, match="without the thermal reward"):
         run_eval("thermal-reward", tiny["stand_no_thermal"], "--minutes", 0.05)
+    # a walking policy is not a standing baseline (nor a thermal policy)
+    with pytest.raises(ValueError, match="is a walk policy; this experiment stands"):
+        run_eval("thermal-reward", tiny["walk"], tiny["stand"], "--minutes", 0.05)
 
 
 def test_impact_runs_end_to_end(tiny, tmp_path):

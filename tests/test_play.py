@@ -4,14 +4,13 @@ series to a rerun file, exports the policy; refuses checkpoints that do not fit.
 from __future__ import annotations
 
 import re
-import subprocess
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-from conftest import run, trained_run
+from conftest import assert_one_line_error, run, trained_run
 
 
 def rrd_columns(path: Path) -> dict[str, dict[str, list]]:
@@ -137,15 +136,6 @@ def test_play_logs_robot_ghost_and_time_series(tmp_path_factory, tmp_path):
     }
 
 
-def assert_one_line_error(out: subprocess.CompletedProcess, *needles: str) -> None:
-    assert out.returncode == 2, (out.returncode, out.stdout[-1500:], out.stderr[-3000:])
-    assert "Traceback" not in out.stderr, out.stderr[-3000:]
-    line = out.stderr.strip().splitlines()[-1]
-    assert line.startswith("error: ")
-    for n in needles:
-        assert n in line, (n, line)
-
-
 def test_play_refuses_missing_other_task_and_changed_layout(tmp_path_factory, tmp_path):
     assert_one_line_error(run("play.py", str(tmp_path / "missing.pt")), "checkpoint not found")
     stand, _ = trained_run(tmp_path_factory, "olaf_stand")
@@ -171,15 +161,82 @@ def test_play_refuses_missing_other_task_and_changed_layout(tmp_path_factory, tm
 
 
 def test_the_shipped_standing_policy_stands_in_the_evaluation_setting():
-    """``--nominal``: no pushes, no randomization, the neck starting at 45 C (training starts
-    it at 45-88 C), and the shipped standing policy holds Olaf up."""
+    """By default play shows the evaluation setting: no pushes, no randomization, the neck
+    starting at 45 C (training starts it at 45-88 C), and the shipped standing policy holds
+    Olaf up."""
     from olaf.paths import POLICY_DIR
 
     if not (POLICY_DIR / "olaf_stand.pt").exists():
         pytest.skip("no standing policy shipped")
-    out = run("play.py", "olaf_stand", "--nominal", "--seconds", "2", "--worlds", "2", "--no-rerun")
+    out = run("play.py", "olaf_stand", "--seconds", "2", "--worlds", "2", "--no-rerun")
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
     line = next(x for x in out.stdout.splitlines() if "s simulated in" in x)
     assert "falls 0," in line, line
     neck_max = float(re.search(r"neck max ([\d.]+) C", line).group(1))
     assert neck_max < 55.0, line
+
+
+# ---------------------------------------------------------------------------------------------
+# Bad options and faults: one line, nothing lost or overwritten.
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--worlds", "0"], "argument --worlds: 0: expected at least 1"),
+        (["--seconds", "nan"], "argument --seconds: nan: expected a finite number"),
+        (["--seconds", "-1"], "argument --seconds: -1: expected a number > 0"),
+        (["--sweep-seconds", "0"], "argument --sweep-seconds: 0: expected a number > 0"),
+    ],
+)
+def test_an_impossible_option_is_one_line_before_anything_runs(args, needle, capsys):
+    from olaf.rl.play import cli
+
+    with pytest.raises(SystemExit) as e:
+        cli(["olaf_stand", *args])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: play.py: ") and needle in err[0], err
+
+
+def test_recordings_are_numbered_not_overwritten_and_out_makes_its_folder(tmp_path):
+    from olaf.config import ConfigError
+    from olaf.rl.play import recording_path
+
+    default = tmp_path / "play_olaf_walk.rrd"
+    assert recording_path(None, default) == default
+    default.write_bytes(b"an earlier recording")
+    assert recording_path(None, default) == tmp_path / "play_olaf_walk_1.rrd"
+    asked = tmp_path / "new" / "deep" / "x.rrd"
+    assert recording_path(str(asked), default) == asked and asked.parent.is_dir()
+    (tmp_path / "a_file").write_text("")
+    with pytest.raises(ConfigError, match="cannot make its folder"):
+        recording_path(str(tmp_path / "a_file" / "x.rrd"), default)
+    with pytest.raises(ConfigError, match="is a folder"):
+        recording_path(str(tmp_path), default)
+
+
+def test_without_a_display_the_viewer_is_skipped_and_the_file_has_the_recording(
+    tmp_path, monkeypatch
+):
+    from olaf.robot import load_robot
+    from olaf.viz import RerunLog
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    path = tmp_path / "x.rrd"
+    log = RerunLog(load_robot().model, path=path, spawn=True)
+    log.series_names("env_0/foot_vz", ["left", "right"])
+    log.send(np.arange(3), np.arange(3) * 0.02, {}, {"env_0/foot_vz": np.zeros((3, 2))})
+    log.close()
+    assert "no display" in log.viewer_problem
+    assert "/env_0/foot_vz" in rrd_columns(path)
+
+
+def test_an_onnx_export_given_as_a_checkpoint_points_to_the_checkpoint():
+    from olaf.paths import POLICY_DIR
+    from olaf.rl.checkpoint import CheckpointError, load_checkpoint
+
+    with pytest.raises(CheckpointError, match=r"ONNX export.*its checkpoint .*olaf_walk\.pt"):
+        load_checkpoint(POLICY_DIR / "olaf_walk.onnx")

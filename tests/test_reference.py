@@ -720,8 +720,11 @@ def test_the_standing_reference_moves_at_the_rate_of_its_poses_along_a_moving_co
     fd_ang = 2.0 * dq[:, 1:] * torch.sign(dq[:, :1]) / (2 * h)
     assert ref.torso_lin_vel.abs().max() > 1e-2 and ref.torso_ang_vel.abs().max() > 1e-2
     assert ref.joint_vel[:, :12].abs().max() > 1e-1  # the legs move to carry the torso
-    for got, want in ((ref.torso_lin_vel, fd_pos), (ref.torso_ang_vel, fd_ang),
-                      (ref.joint_vel, fd_joint)):
+    for got, want in (
+        (ref.torso_lin_vel, fd_pos),
+        (ref.torso_ang_vel, fd_ang),
+        (ref.joint_vel, fd_joint),
+    ):
         scale = want.abs().max()
         # a few central differences straddle a cell face of the grid, where the slope jumps
         err = (got - want).abs().max(dim=1).values / scale

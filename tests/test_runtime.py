@@ -178,6 +178,16 @@ def test_policy_files_that_cannot_be_used_say_why(tmp_path, robot, walk_layout):
     meta = _metadata(robot, "olaf_walk", walk_layout)
     (tmp_path / "bare.json").write_text(json.dumps(meta))
     assert Policy.load(tmp_path / "bare.pt").kind == "walk"
+    # a damaged export: one line, not onnxruntime's traceback
+    from olaf.paths import POLICY_DIR
+
+    cut = tmp_path / "cut.onnx"
+    cut.write_bytes((POLICY_DIR / "olaf_stand.onnx").read_bytes()[:3000])
+    with pytest.raises(PolicyError, match="not a readable ONNX file"):
+        Policy.load(cut)
+    (tmp_path / "bare.json").write_text("{not json")
+    with pytest.raises(PolicyError, match="bare.json: not readable JSON"):
+        Policy.load(tmp_path / "bare.pt")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -532,6 +542,9 @@ def test_cli_writes_a_rerun_recording(tmp_path):
     paths = {c.entity_path for c in RrdReader(str(out)).store().stream().to_chunks()}
     for p in ("/runtime/g/stand", "/runtime/show/target", "/runtime/events", "/world/path_frame"):
         assert p in paths
+    # play's series too: temperature, foot velocity and tracking error
+    for p in ("temperature", "foot_vz", "tracking_error/joints", "tracking_error/mean"):
+        assert f"/runtime/{p}" in paths, p
     assert any(p.startswith("/world/robot/") for p in paths)
 
 

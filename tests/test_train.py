@@ -19,18 +19,7 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
-from conftest import REPO, SMALL, run, trained_run
-
-
-def assert_one_line_error(out: subprocess.CompletedProcess, *needles: str) -> str:
-    """Non-zero exit, no traceback, the last stderr line is the message and has the needles."""
-    assert out.returncode == 2, (out.returncode, out.stdout[-1500:], out.stderr[-3000:])
-    assert "Traceback" not in out.stderr, out.stderr[-3000:]
-    line = out.stderr.strip().splitlines()[-1]
-    assert line.startswith("error: "), out.stderr
-    for n in needles:
-        assert n in line, (n, line)
-    return line
+from conftest import REPO, SMALL, assert_one_line_error, run, trained_run
 
 
 def tb_tags(run_dir: Path) -> set[str]:
@@ -241,6 +230,53 @@ def test_more_config_errors_in_process(override, needle, capsys):
     assert cli(["task=olaf_walk", override]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and needle in err[0], err
+
+
+@pytest.mark.parametrize(
+    "override, needle",
+    [
+        ("runner.max_iterations=0", "runner.max_iterations=0: expected at least 1"),
+        ("runner.max_iterations=-3", "runner.max_iterations=-3: expected at least 1"),
+        ("ppo.gamma=1.5", "ppo.gamma=1.5: expected a discount in (0, 1]"),
+        ("ppo.learning_rate=-1", "ppo.learning_rate=-1.0: expected a finite number > 0"),
+        ("actor.hidden_dims=[]", "actor.hidden_dims=[]: expected one or more layer widths"),
+        ("critic.activation=elo", "critic.activation='elo': expected one of elu,"),
+        ("rewards.survival.weight=.nan", "rewards.survival.weight=nan: expected a finite number"),
+        ("rewards.survival.weight=.inf", "rewards.survival.weight=inf: expected a finite number"),
+        ("episode_length_s=0", "episode_length_s=0.0: expected a finite number > 0"),
+        ("sim.num_envs_cpu=0", "sim.num_envs_cpu=0: expected at least 1"),
+        ("sim.nconmax=0", "sim.nconmax=0: expected at least 1 (null: the model's)"),
+        ("commands.ranges.vx=[-5,5]", "inside the reference grid [-0.2, 0.4] (reference.walk.vx)"),
+        ("commands.ranges.neck_pitch=[0.4,-0.7]", "neck_pitch=[0.4, -0.7]: expected an ordered"),
+        ("commands.resample_s=[0,1]", "commands.resample_s=[0.0, 1.0]: expected seconds > 0"),
+        ("events.push_torso.interval_s=[3,1]", "push_torso.interval_s=[3.0, 1.0]: expected an"),
+        ("thermal.clip=[85,70]", "thermal.clip=[85.0, 70.0]: expected an ordered pair"),
+    ],
+)
+def test_out_of_range_values_are_refused_when_the_task_is_built(override, needle, capsys):
+    """Right type, impossible value: one line naming the key, before any world is built."""
+    from olaf.rl.train import cli
+
+    assert cli(["task=olaf_walk", override]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and needle in err[0], err
+
+
+def test_a_standing_task_is_held_to_its_own_grid():
+    from olaf.config import ConfigError
+    from olaf.tasks import load_task
+
+    with pytest.raises(ConfigError, match=r"torso_height=\[0.3, 0.4\].*reference.stand.height"):
+        load_task("olaf_stand", ["commands.ranges.torso_height=[0.3,0.4]"])
+    # widening the grid with the command is the way to ask for more
+    cfg = load_task(
+        "olaf_stand",
+        [
+            "reference.stand.height=[0.3,0.35,0.37,0.385,0.4]",
+            "commands.ranges.torso_height=[0.3,0.4]",
+        ],
+    )
+    assert cfg.commands.ranges["torso_height"] == (0.3, 0.4)
 
 
 def test_missing_checkpoint(tmp_path, capsys):

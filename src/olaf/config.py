@@ -11,9 +11,11 @@ the field is declared open, e.g. `field(default_factory=dict, metadata={"open": 
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import difflib
 import functools
+import math
 import re
 import types
 import typing
@@ -33,6 +35,53 @@ _EXP_FLOAT = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]
 
 class ConfigError(ValueError):
     """Any config problem: bad YAML, unknown/missing key, wrong type, bad override."""
+
+
+class InvalidValue(ValueError):
+    """A value of the right type outside what it may be, raised by a config's ``__post_init__``
+    with the key relative to that config; `from_dict` reports it under the full dotted key."""
+
+    def __init__(self, key: str, value: Any, expected: str):
+        super().__init__(f"{key}={_show(value)}: expected {expected}")
+        self.key, self.value, self.expected = key, value, expected
+
+
+def _show(value: Any) -> str:
+    return repr(to_dict(value))
+
+
+def require(ok: bool, key: str, value: Any, expected: str) -> None:
+    if not ok:
+        raise InvalidValue(key, value, expected)
+
+
+def require_finite(key: str, value: float) -> None:
+    require(math.isfinite(value), key, value, "a finite number")
+
+
+def require_at_least(key: str, value: float | None, low: float, none: str = "") -> None:
+    """``value >= low`` (and finite); ``none`` says what null means where null is allowed."""
+    if value is None and none:
+        return
+    hint = f" (null: {none})" if none else ""
+    require(
+        value is not None and math.isfinite(value) and value >= low,
+        key,
+        value,
+        f"at least {low:g}{hint}",
+    )
+
+
+def require_positive(key: str, value: float) -> None:
+    require(math.isfinite(value) and value > 0, key, value, "a finite number > 0")
+
+
+def require_interval(key: str, pair: Sequence[float], low: float = -math.inf) -> None:
+    """An ordered pair of finite numbers, ``pair[0] <= pair[1]``, both at least ``low``."""
+    lo, hi = pair
+    of = f"numbers >= {low:g}" if low > -math.inf else "finite numbers"
+    ok = all(math.isfinite(v) and v >= low for v in pair) and lo <= hi
+    require(ok, key, pair, f"an ordered pair [low, high] of {of}")
 
 
 class _Loader(yaml.SafeLoader):
@@ -250,6 +299,8 @@ def from_dict(cls: type[T], data: Mapping, path: str = "") -> T:
             raise ConfigError(f"missing required key '{_join(path, name)}' ({need})")
     try:
         return cls(**kwargs)
+    except InvalidValue as e:
+        raise ConfigError(f"{_join(path, e.key)}={_show(e.value)}: expected {e.expected}") from None
     except ValueError as e:  # a __post_init__ check; keep it one line and locate it
         raise ConfigError(f"'{path or cls.__name__}': {' '.join(str(e).split())}") from None
 
@@ -334,3 +385,42 @@ def parse_cli(argv: Sequence[str]) -> tuple[list[str], list[str]]:
     for tok in argv:
         (overrides if "=" in tok and not tok.startswith("-") else positional).append(tok)
     return positional, overrides
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with a bad option reported as the configs are: one line, exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {self.prog}: {message} (--help lists the options)\n")
+
+
+# argparse types: a number that cannot be right is refused where it is typed.
+def count(text: str) -> int:
+    """An integer >= 1 (worlds, repeats, bins)."""
+    n = int(text)
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{n}: expected at least 1")
+    return n
+
+
+def finite(text: str) -> float:
+    x = float(text)
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"{text}: expected a finite number")
+    return x
+
+
+def positive(text: str) -> float:
+    """A finite number > 0 (durations)."""
+    x = finite(text)
+    if x <= 0:
+        raise argparse.ArgumentTypeError(f"{text}: expected a number > 0")
+    return x
+
+
+def non_negative(text: str) -> float:
+    """A finite number >= 0 (durations where 0 skips)."""
+    x = finite(text)
+    if x < 0:
+        raise argparse.ArgumentTypeError(f"{text}: expected a number >= 0")
+    return x

@@ -175,11 +175,6 @@ class OlafEnv:
         reset_by_mask: bool | None = None,
     ):
         self.cfg = cfg
-        if cfg.sim.inertia_constants_every < 0:
-            raise ConfigError(
-                f"sim.inertia_constants_every={cfg.sim.inertia_constants_every}: expected steps "
-                ">= 0 (0: at every reset)"
-            )
         self.terrain = Terrain(cfg.terrain)
         self.robot = self.terrain.apply(robot or load_robot())
         device = device or (default_device() if cfg.sim.device == "auto" else cfg.sim.device)
@@ -192,10 +187,6 @@ class OlafEnv:
         self.num_envs = int(num_envs)
         torch.manual_seed(cfg.sim.seed)
 
-        for key in ("solver_iterations", "solver_ls_iterations"):
-            value = getattr(cfg.sim, key)
-            if value is not None and value < 1:
-                raise ConfigError(f"sim.{key}={value}: expected at least 1 (null: the model's)")
         try:
             self.sim = make_simulator(
                 cfg.sim, self.robot, self.num_envs, device, check_every=health_check_every
@@ -265,10 +256,6 @@ class OlafEnv:
         self.timer = StageTimer(self.device, enabled=False)  # benchmarks switch it on
 
         self._step_graph = None  # with sim.cuda_graph (below)
-        if cfg.sim.reset_pool_every < 0:
-            raise ConfigError(
-                f"sim.reset_pool_every={cfg.sim.reset_pool_every}: expected steps >= 0 (0: off)"
-            )
         self._start_pool = None
         self._steps_since_pool = 0
         all_ids = torch.arange(self.num_envs, device=dev)

@@ -13,7 +13,15 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from olaf.config import ConfigError, load_config
+from olaf.config import (
+    ConfigError,
+    load_config,
+    require,
+    require_at_least,
+    require_finite,
+    require_interval,
+    require_positive,
+)
 from olaf.paths import ENVS_DIR
 from olaf.reference.params import ReferenceParams, load_reference_params
 
@@ -28,6 +36,9 @@ class TermCfg:
     func: str = ""
     params: dict[str, Any] = field(default_factory=dict, metadata=OPEN)
 
+    def __post_init__(self):
+        require_finite("weight", self.weight)
+
 
 @dataclass
 class ObsTermCfg:
@@ -36,6 +47,12 @@ class ObsTermCfg:
     noise: float = 0.0  # half-width of uniform additive noise, in the term's units (before scale)
     clip: float | None = None  # after scale
     params: dict[str, Any] = field(default_factory=dict, metadata=OPEN)
+
+    def __post_init__(self):
+        require_finite("scale", self.scale)
+        require_at_least("noise", self.noise, 0.0)
+        if self.clip is not None:
+            require_positive("clip", self.clip)
 
 
 @dataclass
@@ -64,6 +81,11 @@ class EventTermCfg:
     enabled: bool = True
     params: dict[str, Any] = field(default_factory=dict, metadata=OPEN)
 
+    def __post_init__(self):
+        if self.mode == "interval":
+            require(self.interval_s[0] > 0, "interval_s", self.interval_s, "seconds > 0")
+            require_interval("interval_s", self.interval_s, 0.0)
+
 
 @dataclass
 class CommandCfg:
@@ -77,6 +99,15 @@ class CommandCfg:
     # task files set 0.25, managers/command.py says why)
     smoothing_s: float = 0.0
 
+    def __post_init__(self):
+        for name, pair in self.ranges.items():
+            require_interval(f"ranges.{name}", pair)
+        require(self.resample_s[0] > 0, "resample_s", self.resample_s, "seconds > 0")
+        require_interval("resample_s", self.resample_s, 0.0)
+        p = self.zero_probability
+        require(0.0 <= p <= 1.0, "zero_probability", p, "a probability in [0, 1]")
+        require_at_least("smoothing_s", self.smoothing_s, 0.0)
+
 
 @dataclass
 class ActionCfg:
@@ -86,6 +117,10 @@ class ActionCfg:
     scale_neck: float = 0.5
     clip: float = 10.0
 
+    def __post_init__(self):
+        for name in ("scale_legs", "scale_neck", "clip"):
+            require_positive(name, getattr(self, name))
+
 
 @dataclass
 class ThermalCfg:
@@ -93,6 +128,10 @@ class ThermalCfg:
 
     clip: tuple[float, float] = (70.0, 85.0)
     T_max: float = 80.0
+
+    def __post_init__(self):
+        require_interval("clip", self.clip)
+        require_finite("T_max", self.T_max)
 
 
 @dataclass
@@ -147,6 +186,15 @@ class SimCfg:
     solver_iterations: int | None = None
     solver_ls_iterations: int | None = None
 
+    def __post_init__(self):
+        for name in ("num_envs", "num_envs_cpu", "decimation"):
+            require_at_least(name, getattr(self, name), 1)
+        require_at_least("threads", self.threads, 1, none="every core")
+        for name in ("nconmax", "njmax", "solver_iterations", "solver_ls_iterations"):
+            require_at_least(name, getattr(self, name), 1, none="the model's")
+        require_at_least("inertia_constants_every", self.inertia_constants_every, 0)
+        require_at_least("reset_pool_every", self.reset_pool_every, 0)
+
 
 @dataclass
 class ResetCfg:
@@ -155,6 +203,10 @@ class ResetCfg:
     joint_pos_noise: float = 0.03  # rad, backbone joints
     joint_vel_noise: float = 0.1  # rad/s
     root_vel_noise: float = 0.05  # m/s and rad/s, torso linear and angular velocity
+
+    def __post_init__(self):
+        for name in ("joint_pos_noise", "joint_vel_noise", "root_vel_noise"):
+            require_at_least(name, getattr(self, name), 0.0)
 
 
 @dataclass
@@ -177,6 +229,31 @@ class TaskCfg:
     only_positive_rewards: bool = False
     terminations: dict[str, TerminationTermCfg] = field(default_factory=dict)
     events: dict[str, EventTermCfg] = field(default_factory=dict)
+
+    def __post_init__(self):
+        require_positive("episode_length_s", self.episode_length_s)
+        grid = self.reference.walk if self.kind == "walk" else self.reference.stand
+        for name, axis in REFERENCE_AXES[self.kind].items():
+            if name in self.commands.ranges:
+                low, high = self.commands.ranges[name]
+                values = getattr(grid, axis)
+                inside = min(values) - 1e-9 <= low and high <= max(values) + 1e-9
+                where = f"reference.{self.kind}.{axis}"
+                expected = f"inside the reference grid [{min(values):g}, {max(values):g}] ({where})"
+                require(inside, f"commands.ranges.{name}", [low, high], expected)
+
+
+# Command dimensions that index the reference library's grid, and the grid axis of each: beyond
+# the grid the library clamps, so the reference would not follow the command.
+REFERENCE_AXES = {
+    "walk": {"vx": "vx", "vy": "vy", "yaw_rate": "yaw_rate"},
+    "stand": {
+        "torso_roll": "roll",
+        "torso_pitch": "pitch",
+        "torso_yaw": "yaw",
+        "torso_height": "height",
+    },
+}
 
 
 def available_tasks() -> list[str]:

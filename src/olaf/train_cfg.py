@@ -18,7 +18,23 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from olaf.config import to_dict
+from olaf.config import require, require_at_least, require_finite, require_positive, to_dict
+
+# rsl_rl.utils.resolve_nn_activation's names
+ACTIVATIONS = (
+    "elu",
+    "selu",
+    "relu",
+    "crelu",
+    "lrelu",
+    "tanh",
+    "sigmoid",
+    "softplus",
+    "gelu",
+    "swish",
+    "mish",
+    "identity",
+)
 
 
 @dataclass
@@ -42,6 +58,18 @@ class PPOCfg:
     desired_kl: float = 0.01
     normalize_advantage_per_mini_batch: bool = False
 
+    def __post_init__(self):
+        require_at_least("num_learning_epochs", self.num_learning_epochs, 1)
+        require_at_least("num_mini_batches", self.num_mini_batches, 1)
+        require(0 < self.gamma <= 1, "gamma", self.gamma, "a discount in (0, 1]")
+        require(0 <= self.lam <= 1, "lam", self.lam, "a GAE lambda in [0, 1]")
+        for name in ("clip_param", "learning_rate", "max_grad_norm", "desired_kl"):
+            require_positive(name, getattr(self, name))
+        if self.critic_learning_rate is not None:
+            require_positive("critic_learning_rate", self.critic_learning_rate)
+        require_at_least("value_loss_coef", self.value_loss_coef, 0.0)
+        require_finite("entropy_coef", self.entropy_coef)
+
 
 @dataclass
 class ModelCfg:
@@ -54,6 +82,18 @@ class ModelCfg:
     # 0.15 rad on the position targets (docs/training.md, "Falling early")
     init_std: float = 0.3
 
+    def __post_init__(self):
+        dims = self.hidden_dims
+        ok = len(dims) > 0 and all(d >= 1 for d in dims)
+        require(ok, "hidden_dims", dims, "one or more layer widths >= 1, e.g. [512, 512, 512]")
+        require(
+            self.activation in ACTIVATIONS,
+            "activation",
+            self.activation,
+            f"one of {', '.join(ACTIVATIONS)}",
+        )
+        require_positive("init_std", self.init_std)
+
 
 @dataclass
 class RunnerCfg:
@@ -65,6 +105,12 @@ class RunnerCfg:
     save_interval: int = 500  # checkpoint every this many iterations (and at the end, on Ctrl-C)
     init_at_random_ep_len: bool = True  # spread the first time-outs over the episode
     check_for_nan: bool = True
+
+    def __post_init__(self):
+        require_at_least("num_steps_per_env", self.num_steps_per_env, 1)
+        require_at_least("max_iterations", self.max_iterations, 1, none="the device's default")
+        require_at_least("cpu_max_iterations", self.cpu_max_iterations, 1)
+        require_at_least("save_interval", self.save_interval, 1)
 
 
 @dataclass
@@ -82,10 +128,8 @@ class PretrainCfg:
 
     def __post_init__(self):
         for name in ("rounds", "steps_per_round", "gradient_steps", "batch_size"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name}={getattr(self, name)}: expected at least 1")
-        if not self.learning_rate > 0:
-            raise ValueError(f"learning_rate={self.learning_rate}: expected > 0")
+            require_at_least(name, getattr(self, name), 1)
+        require_positive("learning_rate", self.learning_rate)
 
 
 @dataclass

@@ -16,11 +16,22 @@ rerun is imported here only, when a logger is made.
 
 from __future__ import annotations
 
+import os
+import sys
+
 import mujoco
 import numpy as np
 
 ROBOT_RGBA = (0.85, 0.88, 0.95, 1.0)  # snow white: Olaf
 GHOST_RGBA = (1.0, 0.55, 0.1, 0.35)
+
+
+def viewer_available() -> bool:
+    """Whether a spawned viewer can open a window: on Linux it needs an X11 or Wayland display
+    (without one it dies, and every message sent to it waits for a connection that never comes)."""
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def _xyzw(wxyz: np.ndarray) -> np.ndarray:
@@ -102,7 +113,11 @@ def body_shapes(rr, model: mujoco.MjModel, body: int, rgba=None) -> dict:
 
 
 class RerunLog:
-    """One rerun recording: to an .rrd file, a spawned viewer, or both."""
+    """One rerun recording: to an .rrd file, a spawned viewer, or both.
+
+    ``viewer_problem`` says why the viewer did not get the recording (no display, so none was
+    spawned; or it could not be reached): the file, where there is one, has it all the same.
+    """
 
     def __init__(
         self, model: mujoco.MjModel, path=None, spawn: bool = False, app_id: str = "olaf_rl"
@@ -111,8 +126,11 @@ class RerunLog:
 
         self.rr, self.model = rr, model
         self.rec = rr.RecordingStream(app_id)
+        self.viewer_problem: str | None = None
         sinks = []
-        if spawn:
+        if spawn and not viewer_available():
+            self.viewer_problem = "no display (DISPLAY and WAYLAND_DISPLAY unset): no viewer"
+        elif spawn:
             self.rec.spawn(connect=False)
             sinks.append(rr.GrpcSink())
         if path is not None:
@@ -162,7 +180,10 @@ class RerunLog:
             self.rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values))
 
     def close(self) -> None:
-        self.rec.flush()
+        try:
+            self.rec.flush()
+        except RuntimeError as e:  # the viewer's connection; the file sink is written regardless
+            self.viewer_problem = f"the viewer could not be reached ({str(e).splitlines()[0]})"
         self.rec.disconnect()
 
 

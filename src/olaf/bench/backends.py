@@ -86,13 +86,18 @@ def print_table(rows: list[dict]) -> None:
             for key in ("env", "ppo"):
                 got, floor = r[f"{key}_ratio"], FLOORS[key]
                 verdict = "met" if got >= floor else "NOT met"
-                print(f"floor {key} at {FLOOR_WORLDS} worlds ({r['task']}): {got:.2f} x against "
-                      f"{floor} x: {verdict}")
+                print(
+                    f"floor {key} at {FLOOR_WORLDS} worlds ({r['task']}): {got:.2f} x against "
+                    f"{floor} x: {verdict}"
+                )
 
 
 def main(argv=None) -> list[dict]:
-    ap = argparse.ArgumentParser(prog="python -m olaf.bench.backends", description=__doc__,
-                                 formatter_class=argparse.RawTextHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="python -m olaf.bench.backends",
+        description=__doc__,
+        formatter_class=argparse.RawTextHelpFormatter,
+    )
     ap.add_argument("--tasks", nargs="+", default=["olaf_walk"])
     ap.add_argument("--worlds", type=int, nargs="+", default=list(WORLDS))
     ap.add_argument("--steps", type=int, default=30, help="timed environment steps per row")

@@ -1,6 +1,6 @@
 """``python -m olaf.eval <experiment> [checkpoint(s)] [options] [key=value ...]``
 
-Experiments (each prints a table, writes JSON, saves docs/figures/eval_<experiment, - as _>.png):
+Experiments (each prints a table, writes JSON, saves runs/eval/eval_<experiment, - as _>.png):
 
   tracking        CKPT [CKPT ...]       joint-tracking error, falls, velocity, pushes
   thermal-fit     [LOG.csv] [--demo]    fit (alpha, beta, T_ambient); validate on a 10 min log
@@ -34,7 +34,9 @@ EXPERIMENTS = {  # name: (module, one line)
 def build_parser() -> argparse.ArgumentParser:
     import importlib
 
-    p = argparse.ArgumentParser(
+    from olaf.config import ArgumentParser
+
+    p = ArgumentParser(
         prog="python -m olaf.eval",
         description=__doc__.split("\n\n")[0],
         epilog=__doc__.split("\n\n", 1)[1],
@@ -53,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
         mod.add_arguments(sp)
         sp.add_argument("--json", help="result file (default runs/eval/<experiment, - as _>.json)")
         sp.add_argument(
-            "--figure", help="figure file (default docs/figures/eval_<experiment, - as _>.png)"
+            "--figure", help="figure file (default runs/eval/eval_<experiment, - as _>.png)"
         )
         sp.add_argument("--no-figure", action="store_true")
         if name not in ("thermal-fit", "thermal-tradeoff"):  # no policy is run

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from olaf.config import count, finite, positive
 from olaf.eval import metrics
 from olaf.eval.common import Policy, Recorder, command_vector, rollout
 from olaf.rotations import quat_mul
@@ -77,9 +78,9 @@ def profile(a: dict, key: str, foot: int, bins: int, valid_key: str = "valid"):
 
 
 def add_walk_arguments(p, vx: float) -> None:
-    p.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per policy")
-    p.add_argument("--worlds", type=int, default=4)
-    p.add_argument("--vx", type=float, default=vx, help="forward path velocity command (m/s)")
-    p.add_argument("--vy", type=float, default=0.0)
-    p.add_argument("--yaw-rate", type=float, default=0.0)
-    p.add_argument("--bins", type=int, default=36, help="gait-phase bins (36 = one per step)")
+    p.add_argument("--seconds", type=positive, default=60.0, help="simulated seconds per policy")
+    p.add_argument("--worlds", type=count, default=4)
+    p.add_argument("--vx", type=finite, default=vx, help="forward path velocity command (m/s)")
+    p.add_argument("--vy", type=finite, default=0.0)
+    p.add_argument("--yaw-rate", type=finite, default=0.0)
+    p.add_argument("--bins", type=count, default=36, help="gait-phase bins (36 = one per step)")

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from olaf.paths import REPO_ROOT
-
-FIGURES_DIR = REPO_ROOT / "docs" / "figures"
+# Beside the JSON, under the working directory's runs/: a figure for the docs is asked for by
+# name (--figure docs/figures/...), so a rerun never overwrites a tracked one by default.
 JSON_DIR = Path("runs") / "eval"
+FIGURES_DIR = JSON_DIR
 
 
 def default_json(experiment: str) -> Path:

@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
+from olaf.config import count, positive
+
 DT = 0.02  # s: the policy rate, 50 Hz (paper: "sampled at 50 Hz to match the policy rate")
 COLUMNS = ("time_s", "torque_Nm", "temperature_C")
 PAPER = {"alpha": 0.038, "beta": 0.377, "T_ambient": 43.94, "validation_mae_C": 1.87}
@@ -705,12 +707,12 @@ def add_arguments(p) -> None:
         default="both",
         help="least-squares error to minimise (default: both, output first)",
     )
-    p.add_argument("--fit-minutes", type=float, default=20.0)
-    p.add_argument("--validation-minutes", type=float, default=10.0)
+    p.add_argument("--fit-minutes", type=positive, default=20.0)
+    p.add_argument("--validation-minutes", type=positive, default=10.0)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--repeats",
-        type=int,
+        type=count,
         default=1,
         help="--demo: also fit this many seeds (from --seed) and report the spread",
     )

@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from olaf.config import count, finite, non_negative, positive
 from olaf.eval.common import Policy, Recorder, classify, command_vector, rollout
 
 PAPER = {
@@ -126,6 +127,9 @@ def run(args) -> dict:
     from olaf.eval import report
 
     pols = [Policy(p, args.overrides) for p in args.checkpoints]
+    for p in pols:
+        if p.kind != "stand":
+            raise ValueError(f"{p.path} is a {p.kind} policy; this experiment stands and looks up")
     if len(pols) == 2:
         baseline, thermal = classify(
             pols, lambda p: p.reward_weight("neck_temperature") == 0.0, "trained without the reward"
@@ -238,43 +242,43 @@ def long_table(out: dict) -> str:
 
     r = out["long"]
     return format_table(
+        [
+            "run",
+            "minutes",
+            "T final min (C)",
+            "err all (rad)",
+            "err neck (rad)",
+            "err pitch (rad)",
+            "T max (C)",
+            "falls",
+            "wall (s)",
+        ],
+        [
             [
-                "run",
-                "minutes",
-                "T final min (C)",
-                "err all (rad)",
-                "err neck (rad)",
-                "err pitch (rad)",
-                "T max (C)",
-                "falls",
-                "wall (s)",
+                f"thermal ({out['policies']['thermal']['label']})",
+                r["minutes"],
+                r["final_minute_T_C"],
+                r["final_minute_tracking_all_rad"],
+                r["final_minute_tracking_neck_rad"],
+                r["final_minute_pitch_error_rad"],
+                r["T_max_C"],
+                r["falls"],
+                r["wall_s"],
             ],
             [
-                [
-                    f"thermal ({out['policies']['thermal']['label']})",
-                    r["minutes"],
-                    r["final_minute_T_C"],
-                    r["final_minute_tracking_all_rad"],
-                    r["final_minute_tracking_neck_rad"],
-                    r["final_minute_pitch_error_rad"],
-                    r["T_max_C"],
-                    r["falls"],
-                    r["wall_s"],
-                ],
-                [
-                    "paper (hardware, 1 h)",
-                    60,
-                    PAPER["hour_final_minute_T_C"],
-                    PAPER["hour_final_minute_tracking_rad"],
-                    "",
-                    "",
-                    "",
-                    "",
-                    "",
-                ],
+                "paper (hardware, 1 h)",
+                60,
+                PAPER["hour_final_minute_T_C"],
+                PAPER["hour_final_minute_tracking_rad"],
+                "",
+                "",
+                "",
+                "",
+                "",
             ],
-            title="Long run, final minute",
-        )
+        ],
+        title="Long run, final minute",
+    )
 
 
 def plot(out: dict, series: dict, path):
@@ -336,15 +340,15 @@ def add_arguments(p) -> None:
         "configs decide when they differ in rewards.neck_temperature.weight); or one "
         "policy trained with it, for the long run alone",
     )
-    p.add_argument("--seconds", type=float, default=120.0, help="comparison length")
+    p.add_argument("--seconds", type=positive, default=120.0, help="comparison length")
     p.add_argument(
         "--minutes",
-        type=float,
+        type=non_negative,
         default=60.0,
         help="long run with the thermal policy (0: skip); 1 h = 180k steps",
     )
-    p.add_argument("--worlds", type=int, default=2)
-    p.add_argument("--pitch", type=float, default=-0.7, help="neck pitch command (rad), look up")
-    p.add_argument("--yaw-amplitude", type=float, default=0.6, help="rad")
-    p.add_argument("--yaw-period", type=float, default=20.0, help="s")
-    p.add_argument("--T0", type=float, default=45.0, help="neck start temperature (C)")
+    p.add_argument("--worlds", type=count, default=2)
+    p.add_argument("--pitch", type=finite, default=-0.7, help="neck pitch command (rad), look up")
+    p.add_argument("--yaw-amplitude", type=finite, default=0.6, help="rad")
+    p.add_argument("--yaw-period", type=positive, default=20.0, help="s")
+    p.add_argument("--T0", type=finite, default=45.0, help="neck start temperature (C)")

@@ -33,6 +33,7 @@ from dataclasses import asdict
 
 import numpy as np
 
+from olaf.config import finite
 from olaf.eval.thermal_fit import ThermalParams
 
 DEFAULT_DISCOUNTS = (0.98, 0.99, 0.995, 0.998, 0.999, 1.0)
@@ -182,7 +183,7 @@ def discount_list(text: str) -> list[float]:
 
 def add_arguments(p) -> None:
     p.add_argument("--task", default="olaf_stand", help="task whose rewards weigh the trade")
-    p.add_argument("--pitch", type=float, default=-0.7, help="neck pitch command (rad)")
+    p.add_argument("--pitch", type=finite, default=-0.7, help="neck pitch command (rad)")
     p.add_argument(
         "--discounts",
         type=discount_list,

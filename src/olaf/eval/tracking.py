@@ -16,6 +16,7 @@ import math
 import numpy as np
 import torch
 
+from olaf.config import count, finite, non_negative, positive
 from olaf.eval import metrics
 from olaf.eval.common import Policy, Recorder, rollout
 from olaf.managers.command import VELOCITY
@@ -274,17 +275,19 @@ def plot(out: dict, path):
 
 def add_arguments(p) -> None:
     p.add_argument("checkpoints", nargs="+", help="checkpoints (standing and/or walking)")
-    p.add_argument("--minutes", type=float, default=5.0, help="simulated minutes per world")
-    p.add_argument("--worlds", type=int, default=4)
+    p.add_argument("--minutes", type=positive, default=5.0, help="simulated minutes per world")
+    p.add_argument("--worlds", type=count, default=4)
     p.add_argument("--commands", choices=("random", "sweep"), default="random")
-    p.add_argument("--sweep-seconds", type=float, default=4.0)
-    p.add_argument("--push-minutes", type=float, default=1.0, help="push sub-run (0: none)")
-    p.add_argument("--push-interval", type=float, nargs=2, default=(6.0, 8.0), metavar=("LO", "HI"))
+    p.add_argument("--sweep-seconds", type=positive, default=4.0)
+    p.add_argument("--push-minutes", type=non_negative, default=1.0, help="push sub-run (0: none)")
+    p.add_argument(
+        "--push-interval", type=positive, nargs=2, default=(6.0, 8.0), metavar=("LO", "HI")
+    )
     p.add_argument(
         "--push-window-s",
-        type=float,
+        type=positive,
         default=3.0,
         help="a fall within this long after a push counts against it",
     )
     p.add_argument("--randomize", action="store_true", help="keep the training's randomization")
-    p.add_argument("--T0", type=float, default=45.0, help="neck start temperature (C)")
+    p.add_argument("--T0", type=finite, default=45.0, help="neck start temperature (C)")

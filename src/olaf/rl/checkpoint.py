@@ -137,6 +137,15 @@ def run_dir_of(ckpt: Path) -> Path:
 def load_checkpoint(path: str | Path, map_location="cpu") -> tuple[Path, dict]:
     """(file, checkpoint dict); a corrupt or foreign file is a CheckpointError."""
     ckpt = resolve_checkpoint(path)
+    if ckpt.suffix == ".onnx":
+        sibling = ckpt.with_suffix(".pt")
+        instead = (
+            f"its checkpoint {sibling}" if sibling.exists() else "its checkpoint (model_<n>.pt)"
+        )
+        raise CheckpointError(
+            f"{ckpt} is an ONNX export, which this does not run: give {instead}, or run the "
+            f"export in the deployment loop (python -m olaf.runtime {ckpt})"
+        )
     try:
         data = torch.load(ckpt, map_location=map_location, weights_only=False)
     except Exception as e:  # torch raises many kinds (zip, pickle, EOF) for a damaged file

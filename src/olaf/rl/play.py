@@ -9,7 +9,6 @@ the checkpoint. ``key=value`` arguments override the task config stored in the c
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import os
@@ -22,7 +21,16 @@ os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")  # rsl-rl imports GitPython
 import numpy as np
 import torch
 
-from olaf.config import ConfigError, apply_overrides, from_dict, parse_cli, parse_override
+from olaf.config import (
+    ArgumentParser,
+    ConfigError,
+    apply_overrides,
+    count,
+    from_dict,
+    parse_cli,
+    parse_override,
+    positive,
+)
 from olaf.reference.library import GeneratorError
 from olaf.rl.checkpoint import (
     CheckpointError,
@@ -35,7 +43,7 @@ from olaf.rl.checkpoint import (
 
 def parse_args(argv: list[str]):
     positional, overrides = parse_cli(argv)
-    p = argparse.ArgumentParser(prog="play.py", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="play.py", description=__doc__.splitlines()[0])
     p.add_argument(
         "checkpoint",
         nargs="?",
@@ -43,21 +51,32 @@ def parse_args(argv: list[str]):
         help="model_<n>.pt, a run directory (its newest checkpoint), or a task name for the "
         "policy shipped in policies/ (default: olaf_walk)",
     )
-    p.add_argument("--worlds", type=int, default=4, help="worlds to simulate (default 4)")
+    p.add_argument("--worlds", type=count, default=4, help="worlds to simulate (default 4)")
     p.add_argument(
-        "--seconds", type=float, default=None, help="duration (default: one full sweep, or 20 s)"
+        "--seconds",
+        type=positive,
+        default=None,
+        help="duration (default: one full sweep, or 20 s)",
     )
     p.add_argument(
         "--commands", choices=("sweep", "random"), default="sweep", help="control input g_t"
     )
-    p.add_argument("--sweep-seconds", type=float, default=4.0, help="seconds per swept dimension")
     p.add_argument(
-        "--out", default=None, help="rerun file (default <run dir>/play_<checkpoint>.rrd)"
+        "--sweep-seconds",
+        type=positive,
+        default=4.0,
+        help="seconds per swept dimension",
+    )
+    p.add_argument(
+        "--out",
+        default=None,
+        help="rerun file (default <run dir>/play_<checkpoint>.rrd, numbered rather than "
+        "overwritten)",
     )
     p.add_argument(
         "--spawn",
         action="store_true",
-        help="open the rerun viewer (and still write --out if given)",
+        help="open the rerun viewer too (the recording is written to the file as well)",
     )
     p.add_argument("--no-rerun", action="store_true", help="no rerun logging")
     p.add_argument("--no-export", action="store_true", help="do not export ONNX / TorchScript")
@@ -72,10 +91,10 @@ def parse_args(argv: list[str]):
         "--device", default="cpu", help="simulation device (default cpu; 'auto' for the GPU)"
     )
     p.add_argument(
-        "--nominal",
+        "--disturb",
         action="store_true",
-        help="the evaluation setting (olaf.eval): nominal robot, no pushes or costume forces, "
-        "neck at 45 C; default: the training's randomization, pushes and hot starts",
+        help="the training's randomization, pushes, costume forces and hot neck starts; "
+        "default: the evaluation setting (olaf.eval), nominal robot, undisturbed, neck at 45 C",
     )
     return p.parse_args(positional), overrides
 
@@ -155,7 +174,7 @@ def main(argv: list[str]) -> int:
 
     device = resolve_device(args.device)
     cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, device=device))
-    if args.nominal:
+    if not args.disturb:
         from olaf.eval.common import eval_task
 
         # episodes outlast any play, as in the evaluation (a fall still restarts the world)
@@ -188,38 +207,57 @@ def main(argv: list[str]) -> int:
     seconds = args.seconds
     if seconds is None:
         seconds = n_dims * args.sweep_seconds if args.commands == "sweep" else 20.0
-    steps = int(round(seconds / env.dt))
+    steps = max(1, int(round(seconds / env.dt)))
 
     log = None
     if not args.no_rerun:
-        out = None
-        if args.out is not None or not args.spawn:
-            out = Path(args.out) if args.out else run_dir / f"play_{ckpt.stem}.rrd"
+        out = recording_path(args.out, run_dir / f"play_{ckpt.stem}.rrd")
         log = PlayLog(env, out, spawn=args.spawn)
 
     stats = PlayStats(env.num_envs, env.device)
     t0 = time.time()
-    with torch.inference_mode():
-        obs = env.obs
-        for step in range(steps):
-            t = step * env.dt
-            if args.commands == "sweep":
-                g = sweep_command(low, high, t, args.sweep_seconds)
-                obs = env.set_command(
-                    torch.arange(env.num_envs, device=env.device), g.expand(env.num_envs, -1)
-                )
-            actions = actor(obs_td(obs))
-            obs, reward, terminated, truncated, _ = env.step(actions)
-            stats.add(env, reward, terminated)
-            if log is not None:
-                log.step(step + 1, (step + 1) * env.dt, env, reward)
+    interrupted = False
+    try:
+        with torch.inference_mode():
+            obs = env.obs
+            for step in range(steps):
+                t = step * env.dt
+                if args.commands == "sweep":
+                    g = sweep_command(low, high, t, args.sweep_seconds)
+                    obs = env.set_command(
+                        torch.arange(env.num_envs, device=env.device), g.expand(env.num_envs, -1)
+                    )
+                actions = actor(obs_td(obs))
+                obs, reward, terminated, truncated, _ = env.step(actions)
+                stats.add(env, reward, terminated)
+                if log is not None:
+                    log.step(step + 1, (step + 1) * env.dt, env, reward)
+    except KeyboardInterrupt:  # keep what ran: the recording and the summary so far
+        interrupted = True
     wall = time.time() - t0
     if log is not None:
         log.close()
-        if log.path is not None:
-            print(f"[{cfg.name}] rerun recording {log.path} (view: rerun {log.path})")
-    print(f"[{cfg.name}] {seconds:.1f} s simulated in {wall:.1f} s: {stats.summary()}")
-    return 0
+        if log.viz.viewer_problem:
+            print(f"[{cfg.name}] note: {log.viz.viewer_problem}", file=sys.stderr)
+        print(f"[{cfg.name}] rerun recording {log.path} (view: rerun {log.path})")
+    done = stats.steps * env.dt
+    how = f"interrupted after {done:.1f} of {seconds:.1f} s" if interrupted else f"{done:.1f} s"
+    print(f"[{cfg.name}] {how} simulated in {wall:.1f} s: {stats.summary()}")
+    return 130 if interrupted else 0
+
+
+def recording_path(asked: str | None, default: Path) -> Path:
+    """``--out`` as given (its folder made), or the default numbered so as not to overwrite."""
+    from olaf.paths import unique_path
+
+    path = Path(asked) if asked else unique_path(default)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ConfigError(f"--out {path}: cannot make its folder ({e.strerror})") from None
+    if path.is_dir():
+        raise ConfigError(f"--out {path} is a folder: name a file, e.g. {path / 'play.rrd'}")
+    return path
 
 
 class PlayStats:
@@ -379,3 +417,6 @@ def cli(argv: list[str] | None = None) -> int:
     except (ConfigError, CheckpointError, GeneratorError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # before the rollout began (within it, main keeps what ran)
+        print("aborted", file=sys.stderr)
+        return 130

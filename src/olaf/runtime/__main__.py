@@ -12,11 +12,11 @@ A kind without a file runs on the PD-on-reference stand-in, which only holds Ola
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import sys
 from pathlib import Path
 
+from olaf.config import ArgumentParser, positive
 from olaf.runtime.joystick import KEY_HELP, IdleSource, KeyboardSource, ShowScript, TerminalKeys
 from olaf.runtime.policy import Policy, PolicyError
 
@@ -44,7 +44,7 @@ def _shipped_onnx() -> list[Path]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m olaf.runtime", description=__doc__.split("\n")[0])
+    ap = ArgumentParser(prog="python -m olaf.runtime", description=__doc__.split("\n")[0])
     ap.add_argument("policies", nargs="*", help="exported policy files or folders")
     ap.add_argument(
         "--show",
@@ -52,7 +52,7 @@ def main(argv=None) -> int:
         help="show name (robots/olaf/animations/shows) or file; 'idle': stand only; "
         "'keyboard': puppeteer from the terminal",
     )
-    ap.add_argument("--duration", type=float, default=None, help="s (default: the show's)")
+    ap.add_argument("--duration", type=positive, default=None, help="s (default: the show's)")
     ap.add_argument("--rerun", default=None, metavar="OUT.rrd", help="write a rerun recording")
     ap.add_argument("--spawn", action="store_true", help="open the rerun viewer")
     ap.add_argument("--realtime", action="store_true", help="pace the loop to the wall clock")
@@ -128,11 +128,20 @@ def main(argv=None) -> int:
         f"{'FELL' if s.fell else 'no fall'}{'; harness on' if args.harness else ''}"
     )
     if args.rerun or args.spawn:
+        from olaf.paths import unique_path
         from olaf.runtime.rerun_log import write_rerun
 
-        write_rerun(rt, args.rerun, spawn=args.spawn)
-        if args.rerun:
-            print(f"rerun recording: {args.rerun}")
+        # with --spawn alone the recording still goes to a file: a viewer may not open
+        out = (
+            Path(args.rerun)
+            if args.rerun
+            else unique_path(Path("runs/runtime") / f"{source.name}.rrd")
+        )
+        out.parent.mkdir(parents=True, exist_ok=True)
+        problem = write_rerun(rt, out, spawn=args.spawn)
+        if problem:
+            print(f"note: {problem}", file=sys.stderr)
+        print(f"rerun recording: {out} (view: rerun {out})")
     return 1 if s.fell else 0
 
 

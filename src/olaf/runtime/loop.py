@@ -102,6 +102,7 @@ class TickLog:
     torso_up: list = field(default_factory=list)  # z component of the torso's z axis
     path_frame: list = field(default_factory=list)
     temperature: list = field(default_factory=list)
+    foot_vz: list = field(default_factory=list)  # vertical speed of the left and right sole, m/s
     xpos: list = field(default_factory=list)
     xquat: list = field(default_factory=list)
     events: list[EngineEvent] = field(default_factory=list)
@@ -442,6 +443,15 @@ class Runtime:
         d.xfrc_applied[b, 3] = o.harness_krot * uy - o.harness_drot * wx
         d.xfrc_applied[b, 4] = -o.harness_krot * ux - o.harness_drot * wy
 
+    def _foot_vz(self) -> np.ndarray:
+        """The soles' vertical speeds (world frame), as play logs them from the simulator."""
+        v = np.zeros(6)
+        out = np.zeros(2)
+        for i, site in enumerate(self.robot.foot_site_ids):
+            mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, site, v, 0)
+            out[i] = v[5]
+        return out
+
     def _fallen(self) -> bool:
         o = self.options
         return (
@@ -466,6 +476,7 @@ class Runtime:
         L.torso_up.append(_torso_up(d, self.torso))
         L.path_frame.append(self.path_frame[0].double().numpy())
         L.temperature.append(self.actuators.temperature)
+        L.foot_vz.append(self._foot_vz())
         L.xpos.append(d.xpos.copy())
         L.xquat.append(d.xquat.copy())
         L.events += events

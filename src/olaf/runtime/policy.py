@@ -145,7 +145,12 @@ def _is_checkpoint(path: Path) -> bool:
 def _sidecar_metadata(path: Path) -> dict | None:
     for p in (path.with_suffix(".json"), path.parent / "policy.json"):
         if p.exists():
-            return json.loads(p.read_text())
+            try:
+                return json.loads(p.read_text())
+            except (json.JSONDecodeError, UnicodeDecodeError) as e:
+                raise PolicyError(
+                    f"{p}: not readable JSON ({e}); export the policy again"
+                ) from None
     return None
 
 
@@ -203,7 +208,11 @@ class OnnxPolicy(Policy):
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = 1  # one small MLP per tick: threads cost more than they give
         opts.inter_op_num_threads = 1
-        self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        try:
+            self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        except Exception as e:  # onnxruntime's own exception types (InvalidProtobuf, Fail, ...)
+            msg = " ".join(str(e).split())[:160]
+            raise PolicyError(f"{path}: not a readable ONNX file (truncated?): {msg}") from None
         props = self.session.get_modelmeta().custom_metadata_map
         meta = (
             json.loads(props[METADATA_FILE]) if METADATA_FILE in props else _sidecar_metadata(path)

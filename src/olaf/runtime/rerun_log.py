@@ -9,7 +9,11 @@ Entity paths, besides ``olaf.viz``'s robot (``world/robot/<body>``) and ground:
   ``runtime/phase``;
 - ``runtime/show/target``, ``runtime/show/measured`` (functional, rad, SHOW_JOINTS order),
   ``runtime/show/actuator_target`` (servo space), ``runtime/show/upper_jaw``;
-- ``runtime/backbone/pd_target`` and ``runtime/backbone/q`` (15), ``runtime/temperature/neck``;
+- ``runtime/backbone/pd_target`` and ``runtime/backbone/q`` (15);
+- ``runtime/temperature`` (deg C, the 15 backbone actuators), ``runtime/temperature/T_max``,
+  ``runtime/temperature/neck``; ``runtime/foot_vz`` (m/s, left and right sole);
+  ``runtime/tracking_error/joints`` (deg, per backbone joint against the reference) and
+  ``runtime/tracking_error/mean``: play's series (``olaf.viz``), for one world;
 - ``runtime/events``: text log of clip starts and ends, audio triggers, switches, falls.
 """
 
@@ -21,6 +25,9 @@ import numpy as np
 
 from olaf.managers.command import COMMAND_NAMES
 from olaf.runtime.show import SHOW_JOINTS
+from olaf.tasks import ThermalCfg
+
+T_MAX = ThermalCfg.T_max
 
 
 def _yaw_quat_xyzw(yaw: np.ndarray) -> np.ndarray:
@@ -28,8 +35,9 @@ def _yaw_quat_xyzw(yaw: np.ndarray) -> np.ndarray:
     return np.stack((z, z, np.sin(yaw / 2), np.cos(yaw / 2)), axis=-1)
 
 
-def write_rerun(runtime, path: str | Path | None = None, spawn: bool = False) -> None:
-    """Send a finished run (``runtime.log``) to an .rrd file and/or a spawned viewer."""
+def write_rerun(runtime, path: str | Path | None = None, spawn: bool = False) -> str | None:
+    """Send a finished run (``runtime.log``) to an .rrd file and/or a spawned viewer; returns why
+    the viewer did not get it, if it did not (``RerunLog.viewer_problem``)."""
     import rerun as rr
 
     from olaf.viz import RerunLog
@@ -41,13 +49,14 @@ def write_rerun(runtime, path: str | Path | None = None, spawn: bool = False) ->
     n = len(A["time"])
     if n == 0:
         log.close()
-        return
+        return log.viewer_problem
     steps, times = np.arange(n), A["time"]
     walking = np.array([m == "walk" for m in A["mode"]])
     g = A["command"]
     g_stand = np.where(walking[:, None], np.nan, g[:, :7])
     g_walk = np.where(walking[:, None], g[:, :6], np.nan)
     neck = [runtime.robot.groups["backbone"].index(j) for j in runtime.robot.groups["neck"]]
+    error = np.degrees(np.abs(A["q"] - A["reference_q"]))  # deg, as play's tracking error
     scalars = {
         "runtime/g/stand": g_stand,
         "runtime/g/walk": g_walk,
@@ -60,6 +69,11 @@ def write_rerun(runtime, path: str | Path | None = None, spawn: bool = False) ->
         "runtime/backbone/pd_target": A["pd_targets"],
         "runtime/backbone/q": A["q"],
         "runtime/temperature/neck": A["temperature"][:, neck],
+        "runtime/temperature": A["temperature"],
+        "runtime/temperature/T_max": np.full(n, T_MAX),
+        "runtime/foot_vz": A["foot_vz"],
+        "runtime/tracking_error/joints": error,
+        "runtime/tracking_error/mean": error.mean(axis=1),
     }
     names = {
         "runtime/g/stand": COMMAND_NAMES["stand"],
@@ -70,6 +84,9 @@ def write_rerun(runtime, path: str | Path | None = None, spawn: bool = False) ->
         "runtime/backbone/pd_target": runtime.robot.groups["backbone"],
         "runtime/backbone/q": runtime.robot.groups["backbone"],
         "runtime/temperature/neck": runtime.robot.groups["neck"],
+        "runtime/temperature": runtime.robot.groups["backbone"],
+        "runtime/foot_vz": ["left", "right"],
+        "runtime/tracking_error/joints": runtime.robot.groups["backbone"],
     }
     for p, k in names.items():
         log.series_names(p, k)

@@ -31,8 +31,6 @@ def make_simulator(sim_cfg, robot, num_worlds: int, device: str, check_every: in
         solver_ls_iterations=sim_cfg.solver_ls_iterations,
     )
     if resolve_backend(sim_cfg.backend, device) == "mujoco":
-        if sim_cfg.threads is not None and sim_cfg.threads < 1:
-            raise ValueError(f"sim.threads={sim_cfg.threads}: expected at least 1 (null: all)")
         return MujocoSimulator(robot, num_worlds, threads=sim_cfg.threads, **common)
     return Simulator(
         robot, num_worlds, device=device, nconmax=sim_cfg.nconmax, njmax=sim_cfg.njmax, **common

@@ -444,7 +444,13 @@ class MujocoSimulator(SimulatorBase):
         qpos, qvel = s[:, self._qpos_cols], s[:, self._qvel_cols]
         # MjData's arrays are views of its buffers: taken once, not per world
         dq, dv, dx, dxq, ds, dc, dcv = (
-            d.qpos, d.qvel, d.xpos, d.xquat, d.site_xpos, d.subtree_com, d.cvel
+            d.qpos,
+            d.qvel,
+            d.xpos,
+            d.xquat,
+            d.site_xpos,
+            d.subtree_com,
+            d.cvel,
         )
         kinematics, com_pos, com_vel = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel
         models = self._models
@@ -529,8 +535,13 @@ class MujocoSimulator(SimulatorBase):
             v.temperature[t] = self.params["thermal_T_ambient"][t]
         else:
             v.temperature[t] = self._rows_of(torch.as_tensor(temperature), sel).float()
-        for x in (a.torque, a.torque_sq_mean, a.temperature_rate, a.foot_dvz_sq,
-                  a.foot_dvz_sq_clipped):
+        for x in (
+            a.torque,
+            a.torque_sq_mean,
+            a.temperature_rate,
+            a.foot_dvz_sq,
+            a.foot_dvz_sq_clipped,
+        ):
             x[t] = 0.0
         a.foot_contact[t] = False
         a.foot_foot_contact[t] = False

@@ -120,7 +120,7 @@ def test_ctrl_c_saves_and_resume_continues_iteration_optimizer_normalizer(tmp_pa
     assert "SIGINT: finishing this iteration" in text, text
     n = int(re.search(r"stopped after iteration (\d+)/\d+", text).group(1))  # 1 or 2: a race
     (run_dir,) = (tmp_path / "olaf_walk").iterdir()
-    assert f"checkpoint {run_dir / f'model_{n}.pt'}" in text and not list(run_dir.glob("*.tmp"))
+    assert f"checkpoint {run_dir / f'model_{n}.pt'}" in text and not list(run_dir.glob("*.tmp*"))
 
     # Resume from the run directory (its newest checkpoint) for one more iteration.
     out = run("train.py", f"resume={run_dir}", f"runner.max_iterations={n + 1}")

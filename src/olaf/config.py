@@ -158,10 +158,10 @@ def _resolve_includes(node: Any, path: Path, stack: tuple[Path, ...]) -> Any:
 
 def save_yaml(cfg: Any, path: str | Path) -> None:
     """Write a config (dataclass or dict) as YAML that `load_yaml` + `from_dict` read back equal."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    from olaf.files import write_text
+
     text = yaml.dump(to_dict(cfg), Dumper=_Dumper, sort_keys=False, default_flow_style=None)
-    path.write_text(text)
+    write_text(path, text)
 
 
 def _join(path: str, key: Any) -> str:

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import torch
 
+from olaf.files import write_text
+
 
 def device_meta(device: str) -> dict:
     """Device, its name, the software versions and the host: what a reader needs to compare."""
@@ -34,10 +36,7 @@ def device_meta(device: str) -> dict:
 def write_json(path: Path | None, meta: dict, rows: list[dict], key: str = "rows") -> None:
     if path is None:
         return
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps({"meta": meta, key: rows}, indent=2))
-    tmp.replace(path)
+    write_text(path, json.dumps({"meta": meta, key: rows}, indent=2))
 
 
 def run_rows(

@@ -81,11 +81,12 @@ def main(argv: list[str] | None = None) -> dict:
 
 def cli() -> int:
     from olaf.config import ConfigError
+    from olaf.files import WriteError
     from olaf.rl.checkpoint import CheckpointError
 
     try:
         main()
-    except (ConfigError, CheckpointError, ValueError, FileNotFoundError) as e:
+    except (ConfigError, CheckpointError, WriteError, ValueError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     return 0

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from olaf.files import atomic_path, write_text
+
 # Beside the JSON, under the working directory's runs/: a figure for the docs is asked for by
 # name (--figure docs/figures/...), so a rerun never overwrites a tracked one by default.
 JSON_DIR = Path("runs") / "eval"
@@ -66,9 +68,10 @@ def jsonable(obj):
 
 
 def write_json(result: dict, path: str | Path | None) -> Path:
-    path = Path(path) if path else default_json(result["experiment"])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(jsonable(result), indent=1))
+    path = write_text(
+        Path(path) if path else default_json(result["experiment"]),
+        json.dumps(jsonable(result), indent=1),
+    )
     print(f"json: {path}")
     return path
 
@@ -85,7 +88,9 @@ def pyplot():
 def save_figure(fig, path: str | Path | None, name: str) -> Path:
     plt = pyplot()
     path = Path(path) if path else default_figure(name)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=130, format=path.suffix.lstrip(".") or "png")
+    finally:
+        plt.close(fig)
     return path

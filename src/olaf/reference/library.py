@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 
 from olaf.config import from_dict, to_dict
+from olaf.files import atomic_path
 from olaf.reference import lipm, metrics
 from olaf.reference.gait import (
     LEFT,
@@ -482,16 +483,14 @@ def cache_file(robot, params: ReferenceParams, cache_dir: str | Path | None = No
 
 
 def save_library(lib: ReferenceLibrary, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {f"walk/{k}": v for k, v in lib.walk.items()}
     arrays.update({f"stand/{k}": v for k, v in lib.stand.items()})
     arrays.update({f"stats/walk/{k}": v for k, v in lib.stats["walk"].items()})
     arrays.update({f"stats/stand/{k}": v for k, v in lib.stats["stand"].items()})
     meta = {"key": lib.key, "params": to_dict(lib.params), "build_seconds": lib.build_seconds}
     arrays["meta"] = np.array(json.dumps(meta))
-    tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-    np.savez(tmp, **arrays)
-    os.replace(tmp, path)  # atomic: a concurrent reader never sees a half-written file
+    with atomic_path(path) as tmp:  # a concurrent reader never sees a half-written file
+        np.savez(tmp, **arrays)
 
 
 def read_library(path: Path) -> ReferenceLibrary:

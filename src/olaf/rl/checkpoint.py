@@ -17,6 +17,7 @@ from pathlib import Path
 
 import torch
 
+from olaf.files import atomic_path
 from olaf.paths import POLICY_DIR, REPO_ROOT
 
 CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
@@ -86,12 +87,10 @@ def save_atomic(obj, path: str | Path) -> Path:
     """torch.save to a temporary file, flushed to disk, then rename: neither a crash nor a power
     cut leaves half a checkpoint under the final name."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
+    with atomic_path(path, runtime_errors=True) as tmp, open(tmp, "wb") as f:
         torch.save(obj, f)
         f.flush()
         os.fsync(f.fileno())
-    os.replace(tmp, path)
     return path
 
 

@@ -21,6 +21,8 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from olaf.files import atomic_path, make_dir, write_text
+
 METADATA_FILE = "metadata.json"
 
 
@@ -150,11 +152,11 @@ def export_onnx(policy: ExportedPolicy, meta: dict, path: str | Path) -> Path:
 
     path = Path(path)
     dummy = torch.zeros(2, meta["observation_dim"])
-    with _quiet_exporter():
+    with _quiet_exporter(), atomic_path(path) as tmp:
         torch.onnx.export(
             policy,
             (dummy,),
-            str(path),
+            str(tmp),
             dynamo=True,
             input_names=["obs"],
             output_names=["actions", "joint_targets"],
@@ -163,10 +165,10 @@ def export_onnx(policy: ExportedPolicy, meta: dict, path: str | Path) -> Path:
             opset_version=18,
             verbose=False,
         )
-    model = onnx.load(str(path))
-    for key, value in metadata_props(meta).items():
-        model.metadata_props.append(onnx.StringStringEntryProto(key=key, value=value))
-    onnx.save(model, str(path))
+        model = onnx.load(str(tmp))
+        for key, value in metadata_props(meta).items():
+            model.metadata_props.append(onnx.StringStringEntryProto(key=key, value=value))
+        onnx.save(model, str(tmp))
     return path
 
 
@@ -197,17 +199,17 @@ def export_torchscript(policy: ExportedPolicy, meta: dict, path: str | Path) -> 
     with warnings.catch_warnings():  # TorchScript is deprecated upstream; libtorch still loads it
         warnings.simplefilter("ignore", DeprecationWarning)
         scripted = torch.jit.script(policy)
-        torch.jit.save(scripted, str(path), _extra_files={METADATA_FILE: json.dumps(meta)})
+        with atomic_path(path, runtime_errors=True) as tmp:
+            torch.jit.save(scripted, str(tmp), _extra_files={METADATA_FILE: json.dumps(meta)})
     return path
 
 
 def export_policy(actor, infos: dict, out_dir: str | Path) -> dict[str, Path]:
     """policy.onnx, policy.pt (TorchScript) and policy.json in ``out_dir``."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = make_dir(out_dir)
     meta = policy_metadata(infos, actor)
     policy = exported_policy(actor, meta)
-    (out_dir / "policy.json").write_text(json.dumps(meta, indent=1))
+    write_text(out_dir / "policy.json", json.dumps(meta, indent=1))
     return {
         "onnx": export_onnx(policy, meta, out_dir / "policy.onnx"),
         "torchscript": export_torchscript(policy, meta, out_dir / "policy.pt"),

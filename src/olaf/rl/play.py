@@ -31,6 +31,7 @@ from olaf.config import (
     parse_override,
     positive,
 )
+from olaf.files import WriteError, make_dir
 from olaf.reference.library import GeneratorError
 from olaf.rl.checkpoint import (
     CheckpointError,
@@ -167,8 +168,7 @@ def main(argv: list[str]) -> int:
     run_dir = run_dir_of(ckpt)
     if is_shipped(data):
         # its exports are shipped beside it, and nothing is written into the repository
-        run_dir = Path("runs") / "play"
-        run_dir.mkdir(parents=True, exist_ok=True)
+        run_dir = make_dir(Path("runs") / "play")
         args.no_export = args.no_export or not args.export_only
     from olaf.rl.runner import resolve_device
 
@@ -414,7 +414,7 @@ def cli(argv: list[str] | None = None) -> int:
         if "--runtime" in argv:
             return run_in_runtime(argv)
         return main(argv)
-    except (ConfigError, CheckpointError, GeneratorError) as e:
+    except (ConfigError, CheckpointError, GeneratorError, WriteError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # before the rollout began (within it, main keeps what ran)

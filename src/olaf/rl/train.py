@@ -27,6 +27,7 @@ from olaf.config import (
     save_yaml,
     to_dict,
 )
+from olaf.files import WriteError, make_dir
 from olaf.reference.library import GeneratorError
 from olaf.rl.checkpoint import (
     CheckpointError,
@@ -111,7 +112,7 @@ def new_run_dir(train: TrainCfg, task: str) -> Path:
     while path.exists():  # two runs in the same second
         path = path.with_name(f"{name}_{suffix}")
         suffix += 1
-    path.mkdir(parents=True)
+    make_dir(path, exist_ok=False)
     return path
 
 
@@ -273,6 +274,9 @@ def cli(argv: list[str] | None = None) -> int:
         return main(sys.argv[1:] if argv is None else argv)
     except (ConfigError, CheckpointError, GeneratorError) as e:
         print(f"error: {e}", file=sys.stderr)
+        return 2
+    except WriteError as e:  # a full disk or a read-only folder: what ran is in the last checkpoint
+        print(f"error: {e}; free space or set log_root=, then resume the run", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("aborted (nothing saved since the last checkpoint)", file=sys.stderr)

@@ -1,0 +1,65 @@
+"""Writing outputs whole or not at all: a temporary name beside the target, renamed onto it when
+complete, removed when anything fails (a full disk, a read-only folder, Ctrl-C), so that a
+checkpoint, an export or a result file is never left half-written under its real name."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+
+class WriteError(RuntimeError):
+    """An output could not be written; the message is one line naming the file and the reason."""
+
+
+def reason(e: BaseException) -> str:
+    if isinstance(e, OSError) and e.strerror:
+        return e.strerror
+    return " ".join(str(e).split())[:120] or type(e).__name__
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path, runtime_errors: bool = False) -> Iterator[Path]:
+    """Yield a temporary path to write ``path``'s content to; on success it replaces ``path``.
+
+    An ``OSError`` inside the block (and a ``RuntimeError`` with ``runtime_errors``, which is how
+    torch's serializers report a short write) becomes a ``WriteError``; the temporary file is
+    removed whatever happened, and an existing ``path`` is left as it was.
+    """
+    path = Path(path)
+    # the suffix kept (savers that append theirs see it); the pid keeps concurrent writers apart
+    tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp{path.suffix}")
+    caught = (OSError, RuntimeError) if runtime_errors else (OSError,)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        yield tmp
+        os.replace(tmp, path)
+    except caught as e:
+        tmp.unlink(missing_ok=True)
+        if isinstance(e, WriteError):
+            raise
+        raise WriteError(f"cannot write {path} ({reason(e)})") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """``Path.write_text``, whole or not at all."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return Path(path)
+
+
+def make_dir(path: str | Path, exist_ok: bool = True) -> Path:
+    """``mkdir -p``, with a failure as one line."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=exist_ok)
+    except FileExistsError:
+        raise
+    except OSError as e:
+        raise WriteError(f"cannot make folder {path} ({reason(e)})") from None
+    return path

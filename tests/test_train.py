@@ -122,10 +122,27 @@ def test_ctrl_c_saves_and_resume_continues_iteration_optimizer_normalizer(tmp_pa
     (run_dir,) = (tmp_path / "olaf_walk").iterdir()
     assert f"checkpoint {run_dir / f'model_{n}.pt'}" in text and not list(run_dir.glob("*.tmp*"))
 
+    # As if the run had gone on two iterations past its checkpoint and been killed: in its log,
+    # and in TensorBoard with a value at the step the resume logs again.
+    from torch.utils.tensorboard import SummaryWriter
+
+    with open(run_dir / "train.log", "a") as f:
+        f.write(f" Learning iteration {n}/40 \n Learning iteration {n + 1}/40 \n")
+    with SummaryWriter(str(run_dir)) as w:
+        w.add_scalar("Loss/value", 99.0, n)
+
     # Resume from the run directory (its newest checkpoint) for one more iteration.
     out = run("train.py", f"resume={run_dir}", f"runner.max_iterations={n + 1}")
     assert out.returncode == 0, out.stderr[-3000:]
     assert f"after iteration {n}" in out.stdout and f"] it {n + 1}/{n + 1} " in out.stdout
+    assert "logged 2 iteration(s) past this checkpoint" in out.stdout, out.stdout
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(run_dir))
+    acc.Reload()
+    logged = [(e.step, e.value) for e in acc.Scalars("Loss/value")]
+    assert [s for s, _ in logged] == list(range(n + 1)), logged
+    assert 99.0 not in [v for _, v in logged], logged
     assert "] it 1/" not in out.stdout or n == 0  # nothing ran again
     before, after = load(run_dir / f"model_{n}.pt"), load(run_dir / f"model_{n + 1}.pt")
     assert (before["iter"], after["iter"]) == (n - 1, n)

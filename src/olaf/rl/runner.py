@@ -20,6 +20,7 @@ import datetime
 import io
 import math
 import os
+import re
 import signal
 import statistics
 import time
@@ -103,11 +104,20 @@ class OlafLogger(Logger):
             with open(self.log_file, "a") as f:
                 f.write(text)
 
+    purge_step: int | None = None  # a resume: the first iteration that is logged again
+
     def init_logging_writer(self) -> None:
         buf = io.StringIO()
         with contextlib.redirect_stdout(buf):
             super().init_logging_writer()
         self._to_file(buf.getvalue())
+        if self.purge_step is not None and type(self.writer).__name__ == "SummaryWriter":
+            # Iterations logged after the checkpoint (a run killed between saves) are dropped
+            # from TensorBoard's view, so that the curve does not hold them twice.
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.writer.close()
+            self.writer = SummaryWriter(self.log_dir, flush_secs=10, purge_step=self.purge_step)
 
     def log(
         self, it, start_it, total_it, collect_time, learn_time, loss_dict, stats_dict, **kw
@@ -170,6 +180,15 @@ def save_on_schedule(runner, it: int, loss_dict: dict, stats_dict: dict) -> None
     ``OlafRunner.save`` turns down so that the files are model_500, model_1000, ...; this is
     the call that writes them (a run that dies keeps the last one)."""
     runner.save()
+
+
+def iterations_logged(run_dir: Path) -> int:
+    """Iterations a run's train.log records (rsl-rl's block per iteration), resumes included."""
+    log = Path(run_dir) / "train.log"
+    if not log.exists():
+        return 0
+    found = re.findall(r"Learning iteration (\d+)/", log.read_text(errors="replace"))
+    return int(found[-1]) + 1 if found else 0
 
 
 def _mean_of(extras: list[dict], key: str) -> float:
@@ -282,6 +301,7 @@ class OlafRunner(OnPolicyRunner):
         """Resume from a loaded checkpoint dict: weights, normalizers, optimizer, iteration."""
         self.alg.load(data, None, strict=True)
         self.current_learning_iteration = int(data["iter"])
+        self.logger.purge_step = int(data["iter"]) + 1
         self._wall_before = float(data["infos"].get("train_wall_s", 0.0))
         self._devices_before = list(data["infos"].get("train_devices", []))
         self._iterations_before = int(data["iter"]) + 1

@@ -163,7 +163,7 @@ def main(argv: list[str]) -> int:
     if not os.environ.get("OLAF_WARP_VERBOSE"):
         wp.config.log_level = wp.LOG_WARNING  # no console line per loaded kernel module
     from olaf.env import OlafEnv
-    from olaf.rl.runner import OlafRunner, init_distributed
+    from olaf.rl.runner import OlafRunner, init_distributed, iterations_logged
     from olaf.rl.vecenv import OlafVecEnv
 
     dist_info, device = init_distributed(train.device)
@@ -224,6 +224,13 @@ def main(argv: list[str]) -> int:
             print(
                 f"[{task_cfg.name}] resuming {resume[0]} after iteration {runner.iterations_done}"
             )
+            lost = iterations_logged(run_dir) - runner.iterations_done
+            if lost > 0:
+                print(
+                    f"[{task_cfg.name}] the run had logged {lost} iteration(s) past this "
+                    "checkpoint (stopped between saves): they are lost, and TensorBoard drops "
+                    "them from the curves"
+                )
     elif train.pretrain.enabled:
         from olaf.rl.pretrain import pretrain_on_reference
 

@@ -530,3 +530,18 @@ def test_a_world_count_below_one_is_one_line_naming_the_setting(key):
         load_task("olaf_stand", [key])
     with pytest.raises(ConfigError, match="num_envs.*=0: expected at least 1"):
         OlafEnv(load_task("olaf_stand"), num_envs=0, device="cpu")
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "warp"])
+def test_a_non_finite_action_ends_its_world_as_diverged_and_no_nan_gets_in(backend):
+    """A NaN from a diverging policy: that world ends (diverged, reward 0) holding its last
+    action; the other world steps on; no NaN reaches the rewards or the observations."""
+    env = OlafEnv(load_task("olaf_walk", [f"sim.backend={backend}"]), num_envs=2, device="cpu")
+    a = torch.zeros(2, env.num_actions)
+    a[0, 3] = float("nan")
+    obs, reward, terminated, truncated, _ = env.step(a)
+    assert terminated.tolist() == [True, False] and not truncated.any()
+    assert reward[0] == 0.0 and torch.isfinite(reward).all()
+    assert all(torch.isfinite(o).all() for o in obs.values())
+    obs, reward, terminated, _, _ = env.step(torch.zeros(2, env.num_actions))
+    assert not terminated.any() and torch.isfinite(reward).all()

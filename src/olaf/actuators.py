@@ -38,6 +38,7 @@ import numpy as np
 import torch
 import warp as wp
 
+import olaf.warp_log  # noqa: F401  (Warp quiet before any kernel module loads)
 from olaf import worlds as W
 
 DECIMATION = 12  # physics substeps per policy step: 600 Hz / 50 Hz

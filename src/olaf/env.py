@@ -80,17 +80,24 @@ class RobotState:
 
 
 class ActionHistory:
-    """a_t, a_{t-1}, a_{t-2} for the action-rate and action-acceleration terms."""
+    """a_t, a_{t-1}, a_{t-2} for the action-rate and action-acceleration terms.
+
+    A world given a non-finite action (a NaN from a diverging policy) holds its last action
+    instead, so that no NaN reaches the physics, the rewards or the observations, and is flagged
+    ``invalid``: the ``diverged`` termination ends it with a reward of 0."""
 
     def __init__(self, n: int, dim: int, device):
         self.current = torch.zeros(n, dim, device=device)
         self.previous = torch.zeros_like(self.current)
         self.before_previous = torch.zeros_like(self.current)
+        self.invalid = torch.zeros(n, dtype=torch.bool, device=device)
 
     def push(self, action: torch.Tensor) -> None:
+        finite = torch.isfinite(action).all(dim=-1)
+        self.invalid.copy_(~finite)
         self.before_previous.copy_(self.previous)
         self.previous.copy_(self.current)
-        self.current.copy_(action)
+        self.current.copy_(torch.where(finite[:, None], action, self.previous))
 
     def reset(self, env_ids, held: torch.Tensor | float = 0.0) -> None:
         """As if ``held`` (the action that gives the targets the actuators now hold) had been
@@ -305,6 +312,7 @@ class OlafEnv:
         with timer("actions"):
             a = action.to(self.device).clamp(-self.cfg.actions.clip, self.cfg.actions.clip)
             self.actions.push(a)
+            a = self.actions.current  # a non-finite action held at the last one
             wrench = self.wrenches.total(self.dt)
             self.sim.set_external_wrench(
                 self.wrenches.disturbance_bodies, wrench[..., :3], wrench[..., 3:]
@@ -375,7 +383,7 @@ class OlafEnv:
         with timer("terminations_rewards"):
             terminated, truncated = self.terminations.compute()
             # a diverged world's state is garbage: it ends, and its reward is 0, never NaN
-            reward = self.rewards.compute(valid=~self.sim.views.diverged)
+            reward = self.rewards.compute(valid=~(self.sim.views.diverged | self.actions.invalid))
         with timer("commands"):
             # After the reward: a new g_t is first seen by the policy (this step's observation),
             # then moves the path frame and the reference of the next step. Resampled before

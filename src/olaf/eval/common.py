@@ -85,10 +85,6 @@ class Policy:
 
     def make_env(self, num_envs: int, device: str = "cpu", **setting):
         """The policy's task in the evaluation setting (``eval_task``), actor bound to it."""
-        import warp as wp
-
-        if not os.environ.get("OLAF_WARP_VERBOSE"):
-            wp.config.log_level = wp.LOG_WARNING
         from olaf.env import OlafEnv
 
         if device == "auto":

@@ -180,11 +180,8 @@ def main(argv: list[str]) -> int:
         # episodes outlast any play, as in the evaluation (a fall still restarts the world)
         cfg = eval_task(cfg, seconds=args.seconds or 600.0, device=device, seed=cfg.sim.seed)
 
-    import warp as wp
     from tensordict import TensorDict
 
-    if not os.environ.get("OLAF_WARP_VERBOSE"):
-        wp.config.log_level = wp.LOG_WARNING
     from olaf.env import OlafEnv
 
     env = OlafEnv(cfg, num_envs=args.worlds, device=device)

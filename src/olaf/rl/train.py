@@ -158,10 +158,7 @@ def main(argv: list[str]) -> int:
             return 0
 
     import torch
-    import warp as wp
 
-    if not os.environ.get("OLAF_WARP_VERBOSE"):
-        wp.config.log_level = wp.LOG_WARNING  # no console line per loaded kernel module
     from olaf.env import OlafEnv
     from olaf.rl.runner import OlafRunner, init_distributed, iterations_logged
     from olaf.rl.vecenv import OlafVecEnv

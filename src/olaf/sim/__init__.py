@@ -1,13 +1,6 @@
 """Batched MuJoCo-Warp simulation of Olaf with the actuator pipeline in the substep loop."""
 
-import os
-
-import warp as wp
-
-# Warp announces every kernel module it loads (hundreds for MuJoCo-Warp); progress output of our
-# own is what a user should see. OLAF_WARP_VERBOSE=1 brings Warp's messages back.
-wp.config.quiet = os.environ.get("OLAF_WARP_VERBOSE", "0") != "1"
-
+import olaf.warp_log  # noqa: F401  (Warp quiet before any kernel module loads)
 from olaf.sim.fields import DEFAULT_RANDOMIZED, MODEL_FIELDS  # noqa: E402
 from olaf.sim.graph_check import check_graph  # noqa: E402
 from olaf.sim.simulator import (  # noqa: E402

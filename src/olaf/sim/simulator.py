@@ -41,6 +41,7 @@ from olaf.actuators import (
     ActuatorPipeline,
     pipeline_params,
 )
+from olaf.config import ConfigError
 from olaf.sim import kernels
 from olaf.sim.base import SimulatorBase, set_solver_limits
 from olaf.sim.fields import DEFAULT_RANDOMIZED, batch_sizes, set_const_groups
@@ -59,8 +60,9 @@ _BUFFER_OVERFLOWS = {
 _WARN_OVERFLOW = int(mjw.OverflowType.BROADPHASE | mjw.OverflowType.NARROWPHASE)
 
 
-class SimulationOverflowError(RuntimeError):
-    """A contact or constraint buffer overflowed; the message names the setting to raise."""
+class SimulationOverflowError(ConfigError):
+    """A contact or constraint buffer overflowed; the message names the setting to raise (a
+    ``ConfigError``: the commands report it as one line, as any other setting out of range)."""
 
 
 def default_device() -> str:

@@ -17,8 +17,9 @@ def time_out(env) -> torch.Tensor:
 
 
 def diverged(env) -> torch.Tensor:
-    """Non-finite or exploding physics: the world is reset (and counted, so it shows in logs)."""
-    return env.sim.views.diverged.clone()
+    """Non-finite or exploding physics, or a non-finite action: the world is reset (and
+    counted, so it shows in logs)."""
+    return env.sim.views.diverged | env.actions.invalid
 
 
 def path_frame_lost(env, max_distance: float = 0.5) -> torch.Tensor:

@@ -180,6 +180,7 @@ class OlafEnv:
         health_check_every: int = 50,
         episode_log_size: int = 100,
         reset_by_mask: bool | None = None,
+        keep_final_obs: bool = False,
     ):
         self.cfg = cfg
         self.terrain = Terrain(cfg.terrain)
@@ -263,6 +264,9 @@ class OlafEnv:
         self.timer = StageTimer(self.device, enabled=False)  # benchmarks switch it on
 
         self._step_graph = None  # with sim.cuda_graph (below)
+        # extras["final_obs"]: the observation every world ended on, as gymnasium's same-step
+        # autoreset hands it out (olaf.gym); one more observation per step, so off for training
+        self.keep_final_obs = keep_final_obs
         self._start_pool = None
         self._steps_since_pool = 0
         all_ids = torch.arange(self.num_envs, device=dev)
@@ -332,6 +336,8 @@ class OlafEnv:
             # By mask: every step, whether or not a world finished, with no host sync. By index
             # (CPU): only the finished worlds, and nothing when none did.
             finished = done if self.reset_by_mask else done.nonzero().squeeze(-1)
+            if self.keep_final_obs:  # the finished worlds' last observation, before the reset
+                self.extras["final_obs"] = self._observe()
             returns = self.rewards.episode_returns(self.cfg.episode_length_s)
             self.episode_log.add(done, torch.cat((returns, self.terminations.episode_flags()), 1))
             self.extras["log"].update(self.episode_log.means())

@@ -91,3 +91,50 @@ def test_test_tools_have_an_upper_bound():
     extra = tomllib.loads(PYPROJECT)["project"]["optional-dependencies"]["test"]
     for req in extra:
         assert "<" in req, f"{req}: give it the tested upper bound"
+
+
+def test_every_package_under_src_is_in_the_wheel_list():
+    listed = set(tomllib.loads(PYPROJECT)["tool"]["setuptools"]["packages"])
+    found = {
+        ".".join(p.parent.relative_to(REPO / "src").parts)
+        for p in (REPO / "src" / "olaf").rglob("__init__.py")
+    }
+    assert found <= listed, f"add to [tool.setuptools] packages: {sorted(found - listed)}"
+
+
+def test_a_built_wheel_installed_in_a_fresh_venv_has_its_tasks_robot_and_trains(tmp_path):
+    """Not editable: the wheel alone, run from another folder. Its dependencies come from this
+    environment (a .pth to its site-packages; no package of this checkout is on the path)."""
+    import subprocess
+    import sysconfig
+
+    def sh(*cmd, cwd=tmp_path, env=None, timeout=600):
+        out = subprocess.run(
+            [str(c) for c in cmd], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
+        )
+        assert out.returncode == 0, (cmd, out.stdout[-2000:], out.stderr[-3000:])
+        return out.stdout
+
+    sh(sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", tmp_path / "dist", REPO)
+    (wheel,) = (tmp_path / "dist").glob("olaf_rl-*.whl")
+    venv = tmp_path / "venv"
+    sh(sys.executable, "-m", "venv", venv)
+    python = venv / "bin" / "python"
+    site = sh(python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])").strip()
+    Path(site, "outer.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    sh(python, "-m", "pip", "install", "-q", "--no-deps", "--no-index", wheel)
+
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    where = sh(python, "-c", "import olaf.paths as p; print(p.ENVS_DIR)", cwd=elsewhere)
+    assert where.strip().startswith(site), where  # the wheel's copy, not this checkout's
+    assert "PD holds stand" in sh(python, "-m", "olaf.robot", cwd=elsewhere)
+    import os
+
+    env = {**os.environ, "OLAF_CACHE": str(REPO / "robots" / "olaf" / "cache")}
+    out = sh(
+        venv / "bin" / "olaf-train", "task=olaf_stand", "runner.max_iterations=1",
+        "sim.num_envs_cpu=2", f"log_root={elsewhere / 'runs'}", cwd=elsewhere, env=env,
+    )  # fmt: skip
+    assert "finished after iteration 1/1" in out and "olaf-play" in out, out
+    assert list((elsewhere / "runs" / "olaf_stand").glob("*/model_1.pt"))

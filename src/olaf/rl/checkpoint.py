@@ -18,7 +18,7 @@ from pathlib import Path
 import torch
 
 from olaf.files import atomic_path
-from olaf.paths import POLICY_DIR, REPO_ROOT
+from olaf.paths import POLICY_DIR, SOURCE_TREE
 
 CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
 FORMAT = "olaf-rl-checkpoint-1"
@@ -42,8 +42,12 @@ def layout_hash(layout: dict, num_actions: int) -> str:
 
 def code_revision() -> str:
     """``git describe``-like: commit, plus ``-dirty`` when tracked files differ from it."""
+    if SOURCE_TREE is None:  # an installed wheel
+        from importlib.metadata import version
+
+        return f"olaf-rl {version('olaf-rl')}"
     try:
-        run = dict(cwd=REPO_ROOT, capture_output=True, text=True, timeout=10)
+        run = dict(cwd=SOURCE_TREE, capture_output=True, text=True, timeout=10)
         head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], **run)
         if head.returncode != 0:
             return "unknown"

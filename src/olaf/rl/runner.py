@@ -249,10 +249,11 @@ class OlafRunner(OnPolicyRunner):
         )
         self.logger._to_file(buf.getvalue())
         self.iteration_callbacks += [check_simulator_health, save_on_schedule]
-        from olaf.paths import REPO_ROOT
+        from olaf.paths import SOURCE_TREE
 
-        # The run keeps the diff of the code it ran (rsl-rl's own install is no repository of ours).
-        self.logger.git_status_repos = [str(REPO_ROOT)]
+        # The run keeps the diff of the code it ran (rsl-rl's own install is no repository of
+        # ours; an installed wheel has none).
+        self.logger.git_status_repos = [str(SOURCE_TREE)] if SOURCE_TREE is not None else []
 
     # rsl-rl calls _configure_multi_gpu from its __init__; same result, but CPU/gloo allowed and
     # the process group may already exist (train.py joins it early to know its rank).

@@ -104,6 +104,19 @@ def on_this_machine(cfg: TrainCfg | TaskCfg) -> TrainCfg | TaskCfg:
     return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, device="auto"))
 
 
+def train_command() -> str:
+    """How this user starts training: the script in a checkout, the console script otherwise."""
+    from olaf.paths import SOURCE_TREE
+
+    return "python train.py" if SOURCE_TREE is not None else "olaf-train"
+
+
+def play_command() -> str:
+    from olaf.paths import SOURCE_TREE
+
+    return "python play.py" if SOURCE_TREE is not None else "olaf-play"
+
+
 def new_run_dir(train: TrainCfg, task: str) -> Path:
     stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
     name = f"{stamp}_{train.run_name}" if train.run_name else stamp
@@ -262,8 +275,8 @@ def main(argv: list[str]) -> int:
             f"({time.time() - t0:.0f} s); checkpoint {ckpt}"
         )
         if outcome == "stopped":
-            print(f"[{task_cfg.name}] continue with: python train.py resume={run_dir}")
-        print(f"[{task_cfg.name}] watch it: python play.py {run_dir}")
+            print(f"[{task_cfg.name}] continue with: {train_command()} resume={run_dir}")
+        print(f"[{task_cfg.name}] watch it: {play_command()} {run_dir}")
     env.close()
     if dist_info.world_size > 1:
         import torch.distributed as dist

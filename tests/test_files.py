@@ -90,3 +90,18 @@ def test_an_export_on_a_full_disk_leaves_no_file_of_that_name(tmp_path, monkeypa
     with pytest.raises(WriteError, match="policy.onnx"):
         export_onnx(TwoOutputs().eval(), {"observation_dim": 3}, tmp_path / "policy.onnx")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_write_fault_met_by_another_writer_is_one_line_from_train(tmp_path, monkeypatch, capsys):
+    """TensorBoard's event file or the run's log on a read-only folder: no traceback either."""
+    import olaf.rl.runner as runner
+    from olaf.rl.train import cli
+
+    def read_only(*args, **kwargs):
+        raise PermissionError(errno.EROFS, "Read-only file system", str(tmp_path / "events"))
+
+    monkeypatch.setattr(runner.OlafLogger, "init_logging_writer", read_only)
+    code = cli(["task=olaf_stand", "runner.max_iterations=1", f"log_root={tmp_path}", *SMALL])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err[-1].startswith("error: cannot write "), err
+    assert "Read-only file system" in err[-1]

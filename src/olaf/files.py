@@ -5,6 +5,7 @@ checkpoint, an export or a result file is never left half-written under its real
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -12,6 +13,19 @@ from pathlib import Path
 
 class WriteError(RuntimeError):
     """An output could not be written; the message is one line naming the file and the reason."""
+
+
+# What a full disk or a folder one may not write looks like, from whichever writer met it (our
+# atomic writes, TensorBoard's event file, a log): reported as one line by the commands.
+WRITE_FAULTS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM}
+
+
+def as_write_error(e: OSError) -> WriteError | None:
+    """A ``WriteError`` for an ``OSError`` that is a write fault, else None (a real bug)."""
+    if e.errno not in WRITE_FAULTS:
+        return None
+    where = f"{e.filename}" if e.filename else "an output file"
+    return WriteError(f"cannot write {where} ({reason(e)})")
 
 
 def reason(e: BaseException) -> str:

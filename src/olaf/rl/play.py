@@ -31,7 +31,7 @@ from olaf.config import (
     parse_override,
     positive,
 )
-from olaf.files import WriteError, make_dir
+from olaf.files import WriteError, as_write_error, make_dir
 from olaf.reference.library import GeneratorError
 from olaf.rl.checkpoint import (
     CheckpointError,
@@ -413,6 +413,11 @@ def cli(argv: list[str] | None = None) -> int:
         return main(argv)
     except (ConfigError, CheckpointError, GeneratorError, WriteError) as e:
         print(f"error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # a full disk or a read-only folder met by another writer
+        if (fault := as_write_error(e)) is None:
+            raise
+        print(f"error: {fault}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # before the rollout began (within it, main keeps what ran)
         print("aborted", file=sys.stderr)

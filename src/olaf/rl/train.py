@@ -27,7 +27,7 @@ from olaf.config import (
     save_yaml,
     to_dict,
 )
-from olaf.files import WriteError, make_dir
+from olaf.files import WriteError, as_write_error, make_dir
 from olaf.reference.library import GeneratorError
 from olaf.rl.checkpoint import (
     CheckpointError,
@@ -292,8 +292,11 @@ def cli(argv: list[str] | None = None) -> int:
     except (ConfigError, CheckpointError, GeneratorError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    except WriteError as e:  # a full disk or a read-only folder: what ran is in the last checkpoint
-        print(f"error: {e}; free space or set log_root=, then resume the run", file=sys.stderr)
+    except (WriteError, OSError) as e:  # a full disk or a read-only folder
+        fault = e if isinstance(e, WriteError) else as_write_error(e)
+        if fault is None:
+            raise
+        print(f"error: {fault}; free space or set log_root=, then resume the run", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("aborted (nothing saved since the last checkpoint)", file=sys.stderr)

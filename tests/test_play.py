@@ -240,3 +240,31 @@ def test_an_onnx_export_given_as_a_checkpoint_points_to_the_checkpoint():
 
     with pytest.raises(CheckpointError, match=r"ONNX export.*its checkpoint .*olaf_walk\.pt"):
         load_checkpoint(POLICY_DIR / "olaf_walk.onnx")
+
+
+def test_ctrl_c_in_play_keeps_the_recording_and_prints_the_summary(tmp_path, monkeypatch, capsys):
+    from olaf.env import OlafEnv
+    from olaf.rl.play import cli
+
+    step, calls = OlafEnv.step, []
+
+    def interrupted_at_the_fifth_step(self, action):
+        calls.append(1)
+        if len(calls) == 5:
+            raise KeyboardInterrupt
+        return step(self, action)
+
+    monkeypatch.setattr(OlafEnv, "step", interrupted_at_the_fifth_step)
+    out = tmp_path / "x.rrd"
+    code = cli(["olaf_stand", "--worlds", "1", "--seconds", "10", "--out", str(out)])
+    text = capsys.readouterr()
+    assert code == 130, text.err[-2000:]
+    assert "interrupted after 0.1 of 10.0 s" in text.out, text.out
+    assert "/env_0/temperature" in rrd_columns(out)
+
+
+def test_a_buffer_overflow_is_a_config_error_every_command_reports_in_one_line():
+    from olaf.config import ConfigError
+    from olaf.sim import SimulationOverflowError
+
+    assert issubclass(SimulationOverflowError, ConfigError)

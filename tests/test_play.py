@@ -29,7 +29,7 @@ def rrd_columns(path: Path) -> dict[str, dict[str, list]]:
 
 
 def test_sweep_visits_each_dimension_over_its_range():
-    from olaf.rl.play import nominal_command, sweep_command
+    from olaf.managers.command import nominal_command, sweep_command
 
     low, high = torch.tensor([-0.5, -0.2, 0.3]), torch.tensor([0.3, 0.4, 0.6])
     nominal = nominal_command(low, high)

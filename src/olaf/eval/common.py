@@ -52,8 +52,7 @@ class Policy:
             self.infos = {"task": self.meta["task"], "code_revision": self.meta["code_revision"]}
             self.iterations = None
         else:
-            from olaf.rl.checkpoint import load_checkpoint
-            from olaf.rl.play import task_config
+            from olaf.rl.checkpoint import load_checkpoint, task_config
 
             self.path, self.data = load_checkpoint(self.path)
             self.cfg = task_config(self.data, self.overrides)
@@ -104,7 +103,7 @@ class Policy:
             return
         from tensordict import TensorDict
 
-        from olaf.rl.play import load_actor
+        from olaf.rl.export import load_actor
 
         check_compatible(self.path, self.data, self.cfg.name, obs_layout(env), env.num_actions)
         td = TensorDict(dict(env.obs), batch_size=[env.num_envs], device=env.device)
@@ -232,7 +231,7 @@ def rollout(env, policy: Policy, steps: int, command=None, record=None, stop=Non
 
 def nominal_command(env) -> torch.Tensor:
     """g with every dimension at zero where its range contains it, else the range's middle."""
-    from olaf.rl.play import nominal_command as nominal
+    from olaf.managers.command import nominal_command as nominal
 
     return nominal(env.commands.low, env.commands.high)
 

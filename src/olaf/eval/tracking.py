@@ -37,7 +37,7 @@ def evaluate(policy: Policy, args) -> dict:
     )
     command = None
     if args.commands == "sweep":
-        from olaf.rl.play import sweep_command
+        from olaf.managers.command import sweep_command
 
         lo, hi = env.commands.low, env.commands.high
         command = lambda t: sweep_command(lo, hi, t, args.sweep_seconds)  # noqa: E731

@@ -96,3 +96,29 @@ class CommandManager:
         """Scripted commands (play, evaluation): g_t is these at once, held until told
         otherwise (a script that wants smooth inputs gives smooth values)."""
         self.start(env_ids, values, float("inf"))
+
+
+# Fixed commands for playing and evaluating a policy (play.py, olaf.eval)
+
+
+def nominal_command(low: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
+    """Zero where the range contains it (stand still, look ahead), else the range's middle."""
+    return torch.where((low <= 0) & (high >= 0), torch.zeros_like(low), 0.5 * (low + high))
+
+
+def sweep_command(
+    low: torch.Tensor, high: torch.Tensor, t: float, seconds_per_dim: float
+) -> torch.Tensor:
+    """g(t): one dimension at a time, nominal -> high -> low -> nominal, the others nominal."""
+    g = nominal_command(low, high)
+    k = int(t // seconds_per_dim) % len(low)
+    s = (t % seconds_per_dim) / seconds_per_dim  # progress through dimension k, [0, 1)
+    n, lo, hi = g[k], low[k], high[k]
+    if s < 0.25:
+        v = n + (hi - n) * (s / 0.25)
+    elif s < 0.75:
+        v = hi + (lo - hi) * ((s - 0.25) / 0.5)
+    else:
+        v = lo + (n - lo) * ((s - 0.75) / 0.25)
+    g[k] = v
+    return g

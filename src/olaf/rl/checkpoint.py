@@ -17,6 +17,7 @@ from pathlib import Path
 
 import torch
 
+from olaf.config import ConfigError, apply_overrides, from_dict, parse_override
 from olaf.files import atomic_path
 from olaf.paths import POLICY_DIR, SOURCE_TREE
 
@@ -223,3 +224,31 @@ def layout_diff(old: dict, new: dict) -> str:
 
 def fmt(term) -> str:
     return "nothing" if term is None else f"{term[0]}[{term[1]}]"
+
+
+def task_config(data: dict, overrides: list[str]):
+    """The trained task config with play's overrides (``task=`` must name the trained task)."""
+    from olaf.tasks import TaskCfg
+
+    infos, task_ov = data["infos"], []
+    for item in overrides:
+        key, value = parse_override(item)
+        if key == "task":
+            if value != infos["task"]:
+                raise CheckpointError(
+                    f"checkpoint was trained on task '{infos['task']}', not '{value}'"
+                )
+        else:
+            task_ov.append(item)
+    try:
+        cfg = from_dict(TaskCfg, infos["config"]["task"])
+    except ConfigError as e:
+        raise ConfigError(
+            f"task config stored in the checkpoint does not fit this code: {e}"
+        ) from None
+    return apply_overrides(cfg, task_ov)
+
+
+def is_shipped(data: dict) -> bool:
+    """A policy from ``python -m olaf.rl.ship`` (actor only, exports beside it)."""
+    return "training" in data["infos"]

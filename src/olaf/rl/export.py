@@ -37,23 +37,27 @@ def make_actor(obs, train_cfg, num_actions: int):
     return MLPModel(obs, {"actor": ["policy"]}, "actor", num_actions, **cfg)
 
 
+def load_actor(data: dict, obs, num_actions: int):
+    """The actor of a checkpoint dict, its weights loaded, for observations ``obs``."""
+    from olaf.config import from_dict
+    from olaf.train_cfg import TrainCfg
+
+    train_cfg = from_dict(TrainCfg, data["infos"]["config"]["train"])
+    actor = make_actor(obs, train_cfg, num_actions)
+    actor.load_state_dict(data["actor_state_dict"])
+    return actor.eval()
+
+
 def actor_from_checkpoint(data: dict, samples: int = 64):
     """(actor, sample observations) from a checkpoint dict alone, no environment: the policy
     group's size comes from the stored observation layout, and the samples are drawn around the
     normalizer's running mean and std (what the policy saw in training) for export checks."""
     from tensordict import TensorDict
 
-    from olaf.config import from_dict
-    from olaf.train_cfg import TrainCfg
-
     infos = data["infos"]
     dim = sum(int(n) for _, n in infos["obs_layout"]["policy"])
-    train_cfg = from_dict(TrainCfg, infos["config"]["train"])
-    actor = make_actor(
-        TensorDict({"policy": torch.zeros(1, dim)}, batch_size=[1]), train_cfg, infos["num_actions"]
-    )
-    actor.load_state_dict(data["actor_state_dict"])
-    actor.eval()
+    obs = TensorDict({"policy": torch.zeros(1, dim)}, batch_size=[1])
+    actor = load_actor(data, obs, infos["num_actions"])
     g = torch.Generator().manual_seed(0)
     obs = torch.randn(samples, dim, generator=g)
     norm = actor.obs_normalizer

@@ -24,21 +24,21 @@ import torch
 from olaf.config import (
     ArgumentParser,
     ConfigError,
-    apply_overrides,
     count,
-    from_dict,
     parse_cli,
-    parse_override,
     positive,
 )
 from olaf.files import WriteError, as_write_error, make_dir
+from olaf.managers.command import sweep_command
 from olaf.reference.library import GeneratorError
 from olaf.rl.checkpoint import (
     CheckpointError,
     check_compatible,
+    is_shipped,
     load_checkpoint,
     obs_layout,
     run_dir_of,
+    task_config,
 )
 
 
@@ -100,67 +100,6 @@ def parse_args(argv: list[str]):
     return p.parse_args(positional), overrides
 
 
-def nominal_command(low: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
-    """Zero where the range contains it (stand still, look ahead), else the range's middle."""
-    return torch.where((low <= 0) & (high >= 0), torch.zeros_like(low), 0.5 * (low + high))
-
-
-def sweep_command(
-    low: torch.Tensor, high: torch.Tensor, t: float, seconds_per_dim: float
-) -> torch.Tensor:
-    """g(t): one dimension at a time, nominal -> high -> low -> nominal, the others nominal."""
-    g = nominal_command(low, high)
-    k = int(t // seconds_per_dim) % len(low)
-    s = (t % seconds_per_dim) / seconds_per_dim  # progress through dimension k, [0, 1)
-    n, lo, hi = g[k], low[k], high[k]
-    if s < 0.25:
-        v = n + (hi - n) * (s / 0.25)
-    elif s < 0.75:
-        v = hi + (lo - hi) * ((s - 0.25) / 0.5)
-    else:
-        v = lo + (n - lo) * ((s - 0.75) / 0.25)
-    g[k] = v
-    return g
-
-
-def task_config(data: dict, overrides: list[str]):
-    """The trained task config with play's overrides (``task=`` must name the trained task)."""
-    from olaf.tasks import TaskCfg
-
-    infos, task_ov = data["infos"], []
-    for item in overrides:
-        key, value = parse_override(item)
-        if key == "task":
-            if value != infos["task"]:
-                raise CheckpointError(
-                    f"checkpoint was trained on task '{infos['task']}', not '{value}'"
-                )
-        else:
-            task_ov.append(item)
-    try:
-        cfg = from_dict(TaskCfg, infos["config"]["task"])
-    except ConfigError as e:
-        raise ConfigError(
-            f"task config stored in the checkpoint does not fit this code: {e}"
-        ) from None
-    return apply_overrides(cfg, task_ov)
-
-
-def is_shipped(data: dict) -> bool:
-    """A policy from ``python -m olaf.rl.ship`` (actor only, exports beside it)."""
-    return "training" in data["infos"]
-
-
-def load_actor(data: dict, obs, num_actions: int):
-    from olaf.rl.export import make_actor
-    from olaf.train_cfg import TrainCfg
-
-    train_cfg = from_dict(TrainCfg, data["infos"]["config"]["train"])
-    actor = make_actor(obs, train_cfg, num_actions)
-    actor.load_state_dict(data["actor_state_dict"])
-    return actor.eval()
-
-
 def main(argv: list[str]) -> int:
     args, overrides = parse_args(argv)
     ckpt, data = load_checkpoint(args.checkpoint)
@@ -185,6 +124,8 @@ def main(argv: list[str]) -> int:
     from olaf.env import OlafEnv
 
     env = OlafEnv(cfg, num_envs=args.worlds, device=device)
+    from olaf.rl.export import load_actor
+
     check_compatible(ckpt, data, cfg.name, obs_layout(env), env.num_actions)
     obs_td = lambda obs: TensorDict(dict(obs), batch_size=[env.num_envs], device=env.device)  # noqa: E731
     actor = load_actor(data, obs_td(env.obs), env.num_actions).to(env.device)

@@ -42,14 +42,15 @@ import yaml
 
 from olaf.managers.command import COMMAND_NAMES
 from olaf.paths import ROBOTS_DIR
-from olaf.runtime.show import SHOW_JOINTS
+from olaf.robot import GROUPS
 
 ANIMATIONS_DIR = ROBOTS_DIR / "olaf" / "animations"
 
 NECK = ("neck_pitch", "neck_yaw", "neck_roll")
 POSTURE = ("torso_roll", "torso_pitch", "torso_yaw", "torso_height")
 PATH_VELOCITY = ("vx", "vy", "yaw_rate")
-CHANNELS = SHOW_JOINTS + NECK + POSTURE + PATH_VELOCITY
+SHOW = GROUPS["show"]  # the show functions' functional joints (runtime.show.SHOW_JOINTS)
+CHANNELS = SHOW + NECK + POSTURE + PATH_VELOCITY
 CHANNEL_INDEX = {c: i for i, c in enumerate(CHANNELS)}
 INTERPOLATIONS = ("step", "linear", "smooth", "cubic")
 
@@ -393,4 +394,4 @@ def command_from_pose(pose: np.ndarray, kind: str) -> np.ndarray:
 
 def show_targets_from_pose(pose: np.ndarray) -> np.ndarray:
     """Functional show-function targets (SHOW_JOINTS order) from the engine's pose."""
-    return pose[: len(SHOW_JOINTS)].copy()
+    return pose[: len(SHOW)].copy()

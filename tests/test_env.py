@@ -227,7 +227,7 @@ def test_the_critic_is_told_of_a_push_for_exactly_the_steps_it_acts(env):
         seen.append(external_force(env)[0].clone())
         env.step(torch.zeros(NUM, env.num_actions))
     for told in seen[:3]:
-        torch.testing.assert_close(told, push / env._wrench_scale)
+        torch.testing.assert_close(told, push / env.wrench_scale)
     assert not seen[3].any()
 
 

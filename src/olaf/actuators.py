@@ -291,7 +291,7 @@ class ActuatorPipeline:
         self._target_new = zeros()
         self._filtered = zeros()
         self._temperature = zeros()
-        self._temperature_start = zeros()
+        self.temperature_start = zeros()
         self._torque = zeros()
         self._torque_sq_mean = zeros()
         self._temperature_rate = zeros()
@@ -335,7 +335,7 @@ class ActuatorPipeline:
                 p["thermal_T_ambient"],
                 self._filtered,
                 self._temperature,
-                self._temperature_start,
+                self.temperature_start,
                 self._torque,
                 self._torque_sq_mean,
                 self._temperature_rate,

@@ -233,7 +233,7 @@ class OlafEnv:
         )
         self.torso_body = r.body_id("torso")
         # critic scale of the torso wrench: pushes are ~100 N and ~10 N m
-        self._wrench_scale = torch.tensor([100.0] * 3 + [10.0] * 3, device=dev)
+        self.wrench_scale = torch.tensor([100.0] * 3 + [10.0] * 3, device=dev)
         # The thermal CBF's dT/dt comes from the nominal model (Table I), whatever the
         # randomized plant of a world: gamma_T = 0.312 is feasible at the 85 degC clip for it.
         self.thermal_model = {

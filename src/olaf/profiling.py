@@ -11,6 +11,13 @@ import numpy as np
 import torch
 
 
+def synchronize(device) -> None:
+    """Wait for the device's queued work (a no-op on the CPU): what a timing must do first."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
 class StageTimer:
     """``with timer("physics"): ...`` accumulates the stage's wall time when enabled.
 
@@ -26,8 +33,7 @@ class StageTimer:
         self.count: dict[str, int] = defaultdict(int)
 
     def _sync(self) -> None:
-        if self.device.type == "cuda":
-            torch.cuda.synchronize(self.device)
+        synchronize(self.device)
 
     @contextlib.contextmanager
     def __call__(self, stage: str):

@@ -28,7 +28,7 @@ from typing import NamedTuple
 import torch
 
 from olaf.bench.common import run_tasks, solver_load, task_parser
-from olaf.profiling import launches_by_stage
+from olaf.profiling import launches_by_stage, synchronize
 
 
 def _is_caller_code(filename: str) -> bool:
@@ -65,11 +65,6 @@ CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
 
 
-def _sync(device: torch.device) -> None:
-    if device.type == "cuda":
-        torch.cuda.synchronize(device)
-
-
 def gpu_memory_used_gb(device: torch.device) -> float | None:
     if device.type != "cuda":
         return None
@@ -99,7 +94,7 @@ def host_sync_check(env, steps: int) -> str:
     if compiled and not cuda:
         env.sim.check_every, env.timer.enabled, env.reset_by_mask = check_every, timer, by_mask
         return "not checked (compiled: CUDA's sync debug mode only, on a GPU)"
-    _sync(dev)
+    synchronize(dev)
     result = "none" if not compiled else "none (CUDA sync debug mode)"
     try:
         if cuda:
@@ -163,10 +158,10 @@ def bench_env(
             env.step(action())
 
     run(warmup)
-    _sync(dev)
+    synchronize(dev)
     t0 = time.perf_counter()
     run(steps)
-    _sync(dev)
+    synchronize(dev)
     env_s = time.perf_counter() - t0
     # The simulator step alone on the states this env reached (fallen robots cost the solver
     # more than the standing ones of the physics benchmark): what the managers and resets add

@@ -32,11 +32,11 @@ CUDA_WORLDS = (1024, 4096, 8192)
 
 
 def timed(sim, fn, steps: int) -> float:
-    sim._sync()
+    sim.sync()
     t0 = time.perf_counter()
     for _ in range(steps):
         fn()
-    sim._sync()
+    sim.sync()
     return time.perf_counter() - t0
 
 

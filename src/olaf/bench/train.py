@@ -22,7 +22,8 @@ from pathlib import Path
 import torch
 
 from olaf.bench.common import run_tasks, task_parser
-from olaf.bench.env import _sync, gpu_memory_used_gb
+from olaf.bench.env import gpu_memory_used_gb
+from olaf.profiling import synchronize
 
 CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
@@ -59,7 +60,7 @@ def bench_ppo(
         runner.logger.log = timed_log
         t0 = time.perf_counter()
         runner.learn(warmup + iterations, init_at_random_ep_len=True)
-        _sync(torch.device(device))
+        synchronize(device)
         wall = time.perf_counter() - t0
         runner.logger.writer.close()
     collect = sum(c for c, _ in times[warmup:]) / iterations

@@ -62,7 +62,7 @@ def actor_from_checkpoint(data: dict, samples: int = 64):
     obs = torch.randn(samples, dim, generator=g)
     norm = actor.obs_normalizer
     if not isinstance(norm, nn.Identity):
-        obs = norm._mean.detach().cpu() + norm._std.detach().cpu() * obs
+        obs = norm.mean.cpu() + norm.std.cpu() * obs
     return actor, obs
 
 
@@ -73,8 +73,8 @@ def fold_normalizer(actor) -> nn.Sequential:
     if isinstance(norm, nn.Identity):
         return mlp
     first = mlp[0]
-    inv = 1.0 / (norm._std.detach().cpu().float().squeeze(0) + norm.eps)
-    mean = norm._mean.detach().cpu().float().squeeze(0)
+    inv = 1.0 / (norm.std.cpu().float() + norm.eps)
+    mean = norm.mean.cpu().float()
     with torch.no_grad():
         w = first.weight * inv[None, :]  # W diag(1/s)
         first.bias.copy_(first.bias - w @ mean)  # b - W diag(1/s) m
@@ -138,8 +138,8 @@ def policy_metadata(infos: dict, actor) -> dict:
         "observation_dim": offset,
         "observation_terms": terms,
         "normalization_folded": has_norm,
-        "normalizer_mean": norm._mean.squeeze(0).tolist() if has_norm else None,
-        "normalizer_std": (norm._std.squeeze(0) + norm.eps).tolist() if has_norm else None,
+        "normalizer_mean": norm.mean.tolist() if has_norm else None,
+        "normalizer_std": (norm.std + norm.eps).tolist() if has_norm else None,
         "outputs": {"actions": "a_t", "joint_targets": "q_default + action_scale * clip(a_t), rad"},
     }
 

@@ -43,7 +43,7 @@ def check_graph(
             t0 = time.perf_counter()
             for _ in range(steps):
                 sim.step()
-            sim._sync()
+            sim.sync()
             elapsed = (time.perf_counter() - t0) / steps
         finally:
             sim.graph = graph

@@ -637,5 +637,5 @@ class MujocoSimulator(SimulatorBase):
         self._refresh(slice(None))
         self.accum.foot_vz.copy_(foot_vz)
 
-    def _sync(self) -> None:
+    def sync(self) -> None:
         """Nothing runs asynchronously here."""

@@ -702,7 +702,7 @@ class Simulator(SimulatorBase):
             v.qpos, v.qvel, v.act, v.ctrl, v.time, v.xfrc_applied, v.qfrc_applied,
             self._qacc_warmstart, self._overflow,
             p.target_prev, p.targets, p.filtered_target, p.temperature,
-            t(p._temperature_start), p.torque, p.torque_sq_mean, p.temperature_rate,
+            t(p.temperature_start), p.torque, p.torque_sq_mean, p.temperature_rate,
             a.foot_dvz_sq, a.foot_dvz_sq_clipped, a.foot_vz, a.foot_contact, a.foot_foot_contact,
             a.termination_contact, v.diverged, v.diverged_step, v.step_count,
         ]  # fmt: skip
@@ -713,7 +713,7 @@ class Simulator(SimulatorBase):
         Model fields are not included. ``load_state`` puts it back; stepping on from there
         reproduces the same trajectory.
         """
-        self._sync()
+        self.sync()
         return [x.clone() for x in self._state_views()]
 
     def load_state(self, snapshot: list[torch.Tensor]) -> None:
@@ -722,9 +722,9 @@ class Simulator(SimulatorBase):
                 dst.copy_(src)
         with self._scoped():
             self._refresh_kinematics()
-        self._sync()
+        self.sync()
 
-    def _sync(self) -> None:
+    def sync(self) -> None:
         wp.synchronize_device(self.device)
         if self.device.is_cuda:
             torch.cuda.synchronize(self.torch_device)

@@ -88,7 +88,7 @@ def actuator_scales(env) -> torch.Tensor:
 def external_force(env) -> torch.Tensor:
     """Force and torque on the torso (N, N m) during the step about to be taken (the push and
     the disturbance events just chose), world axes, scaled to ~1."""
-    return env.wrenches.torso_upcoming() / env._wrench_scale
+    return env.wrenches.torso_upcoming() / env.wrench_scale
 
 
 def foot_contact(env) -> torch.Tensor:

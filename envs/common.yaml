@@ -1,11 +1,8 @@
 # What the standing and walking tasks share. Each task file includes this and its reward set.
 episode_length_s: 20.0
-# r_t = max(r_t, 0), as legged_gym's only_positive_rewards. Under the initial exploration noise
-# the Table III penalties outweigh the survival reward (about -7 against +0.4 per step at unit
-# noise), so the return of staying alive is negative and PPO learns to fall early: on the CPU,
-# 100 iterations of olaf_stand took the mean episode from 35 to 12 steps with this off
-# (docs/training.md, "Falling early"). The floor acts only on steps whose total is negative;
-# the per-term logs are unclipped.
+# r_t = max(r_t, 0) (legged_gym's only_positive_rewards; not in the paper): keeps early PPO from
+# learning that falling pays while the penalties outweigh survival under exploration noise.
+# Evidence: docs/studies/2026-12-15-falling-early.md, docs/studies/2026-12-24-reward-floor.md.
 only_positive_rewards: true
 
 sim:

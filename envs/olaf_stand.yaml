@@ -5,7 +5,7 @@ rewards: {_include_: ../rewards/stand.yaml}
 commands:
   # g_t = (neck targets, torso roll/pitch/yaw relative to the path frame, torso height)
   ranges:
-    neck_pitch: [-0.7, 0.4]      # -0.7: looking up, the thermal experiment's pose
+    neck_pitch: [-0.7, 0.4]      # -0.7: looking up, the thermal experiment's pose (2.9 N m held: docs/robot.md)
     neck_yaw: [-1.0, 1.0]
     neck_roll: [-0.3, 0.3]
     torso_roll: [-0.12, 0.12]    # the reference library's grid (robots/olaf/reference.yaml):

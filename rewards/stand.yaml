@@ -2,6 +2,7 @@
 # reward = dt * sum_i weight_i * term_i (dt = 0.02 s); penalties are negative terms with positive
 # weights, as in the paper. A weight of 0 removes a term (e.g. rewards.neck_temperature.weight=0).
 # Term parameters (kernel scales, CBF constants) default to Table II's and the paper's values.
+# Every term's expression and both tasks' weights side by side: docs/environment.md, "Rewards".
 
 # Imitation
 torso_position_xy: {weight: 1.0}
@@ -24,6 +25,7 @@ neck_action_rate: {weight: 5.0}
 leg_action_acceleration: {weight: 0.5}
 neck_action_acceleration: {weight: 15.0}
 # Limits
+# the paper's weight; a doubled one did not lower the neck's level (docs/studies/2026-12-21-thermal-level.md)
 neck_temperature: {weight: 2.0, params: {t_max: 80.0, gamma: 0.312}}
 joint_limits: {weight: 0.5, params: {margin: 0.1, gamma: 20.0}}
 foot_foot_collision: {weight: 10.0}

@@ -26,4 +26,5 @@ neck_temperature: {weight: 2.0, params: {t_max: 80.0, gamma: 0.312}}
 joint_limits: {weight: 0.2, params: {margin: 0.1, gamma: 20.0}}
 foot_foot_collision: {weight: 10.0}
 # Impact reduction
+# Table III's weight; four times it lowers the swing below the reference's (docs/studies/2026-12-21-impact-weight.md)
 impact_reduction: {weight: 2.5e-3, params: {a_max: 100.0}}   # m/s^2 (terms/rewards.py: why a rate)

@@ -30,8 +30,13 @@ CUBIN_ARCH = 90  # H100, H200
 TASKS = ("olaf_walk", "olaf_stand")
 
 
-def main() -> int:
+def main(argv: list[str]) -> int:
+    import argparse
     import os
+
+    argparse.ArgumentParser(
+        prog="python scripts/gpu_kernel_cache.py", description=__doc__.split("\n\n")[0]
+    ).parse_args(argv)
 
     tmp = Path(tempfile.mkdtemp(prefix="olaf_wpcache_"))
     os.environ["WARP_CACHE_PATH"] = str(tmp)  # before warp initialises: compile into a clean dir
@@ -45,7 +50,10 @@ def main() -> int:
     wp.config.quiet = True
     t0 = time.time()
     for task in TASKS:
-        env = make_env(task, ["sim.reset_by_mask=true"], num_envs=4, device="cpu")
+        # MuJoCo-Warp, as on CUDA (the CPU's default backend is C MuJoCo, which loads no kernels)
+        env = make_env(
+            task, ["sim.backend=warp", "sim.reset_by_mask=true"], num_envs=4, device="cpu"
+        )
         for _ in range(3):
             env.step(torch.zeros(env.num_envs, env.num_actions))
         print(f"[kernel cache] {task}: kernels loaded on the CPU", flush=True)
@@ -88,4 +96,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))

@@ -18,12 +18,12 @@ set -uo pipefail
 source scripts/gpu_env.sh || exit $?
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
-# The recorded step against the eager one (olaf.step_graph), once per host: "on" if it records
+# The recorded step against the eager one (olaf.bench.step_graph), once per host: "on" if it records
 # and agrees; later calls on this warm host (sizes, train with GRAPH=auto) reuse the verdict.
 # Sets graph (on/off) and graph_override (the sim.cuda_graph override it implies).
 graph_check() {
   if [ ! -f /tmp/olaf_graph_check ]; then
-    if timeout 150 python3 -m olaf.step_graph --worlds 1024 --steps 40 > "$OUT/step_graph_check.txt" 2>&1
+    if timeout 150 python3 -m olaf.bench.step_graph --worlds 1024 --steps 40 > "$OUT/step_graph_check.txt" 2>&1
     then echo on > /tmp/olaf_graph_check; else echo off > /tmp/olaf_graph_check; fi
     grep -v '^Module\|^Warp\|^   [A-Z"]' "$OUT/step_graph_check.txt" | tail -30
   fi

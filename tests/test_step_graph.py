@@ -11,16 +11,10 @@ import types
 import pytest
 import torch
 
+from olaf.bench.step_graph import compare_steps, graph_verdict
 from olaf.config import ConfigError
 from olaf.env import OlafEnv
-from olaf.step_graph import (
-    StepGraph,
-    compare_steps,
-    format_path,
-    graph_verdict,
-    host_values,
-    state_tensors,
-)
+from olaf.step_graph import StepGraph, format_path, host_values, state_tensors
 from olaf.tasks import load_task
 
 NUM = 4

@@ -138,3 +138,59 @@ def test_a_built_wheel_installed_in_a_fresh_venv_has_its_tasks_robot_and_trains(
     )  # fmt: skip
     assert "finished after iteration 1/1" in out and "olaf-play" in out, out
     assert list((elsewhere / "runs" / "olaf_stand").glob("*/model_1.pt"))
+
+
+def import_graph(root: Path) -> dict[str, set[str]]:
+    """olaf module -> the olaf modules it imports, function-local imports included (a cycle
+    hidden in a function is still a cycle); ``from pkg import mod`` counts as importing mod."""
+    files = {
+        ".".join(p.relative_to(root).with_suffix("").parts).removesuffix(".__init__"): p
+        for p in root.rglob("*.py")
+    }
+    graph = {}
+    for name, path in files.items():
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                subs = {f"{node.module}.{a.name}" for a in node.names} & files.keys()
+                deps |= subs if len(subs) == len(node.names) else subs | {node.module}
+            elif isinstance(node, ast.Import):
+                deps |= {a.name for a in node.names}
+        graph[name] = (deps & files.keys()) - {name}
+    return graph
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected groups of more than one module (Tarjan)."""
+    index, low, stack, on_stack, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            group = []
+            while not group or group[-1] != v:
+                group.append(stack.pop())
+                on_stack.discard(group[-1])
+            if len(group) > 1:
+                out.append(sorted(group))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_package_has_no_import_cycles():
+    assert import_cycles(import_graph(REPO / "src")) == []
+    # the check sees one when there is one
+    graph = import_graph(REPO / "src")
+    graph["olaf.config"] = graph["olaf.config"] | {"olaf.env"}
+    assert any("olaf.config" in c and "olaf.env" in c for c in import_cycles(graph))

@@ -272,6 +272,9 @@ class OlafEnv:
         all_ids = torch.arange(self.num_envs, device=dev)
         self.events.apply("startup", all_ids)
         self._reset_start_compiled = None  # with sim.compile (below)
+        # the state the policy sees and the reference x_t: made by the first reset, below
+        self.state: RobotState | None = None
+        self.ref = None
         self.reset_worlds(all_ids)
         if cfg.sim.reset_pool_every and self.reset_by_mask:
             self._start_pool = self._draw_starts(self.num_envs)
@@ -572,7 +575,7 @@ class OlafEnv:
         self.events.reset_clocks(sel)
         W.assign(self.episode_step, sel, 0)
         W.assign(self._qd_prev, sel, qvel[:, self.backbone_dof_ids])
-        before = getattr(self, "state", None)
+        before = self.state  # None at construction
         self.read_state()
         # no substep has run since the reset cleared the simulator's contact flags: the start
         # stands on the reference's feet, and that is what the first observation shows
@@ -585,7 +588,7 @@ class OlafEnv:
     def _store_reference(self, env_ids: torch.Tensor, ref) -> None:
         """Put the reset worlds' x_t into ``self.ref``: the other worlds' reference is current
         already (with indices the generator ran for the reset worlds only)."""
-        if not hasattr(self, "ref"):  # construction: every world was just reset
+        if self.ref is None:  # construction: every world was just reset
             self.ref = ref
             return
         for f in dataclasses.fields(ref):

@@ -1,9 +1,9 @@
 # What the standing and walking tasks share. Each task file includes this and its reward set.
 episode_length_s: 20.0
-# r_t = max(r_t, 0) (legged_gym's only_positive_rewards; not in the paper): keeps early PPO from
-# learning that falling pays while the penalties outweigh survival under exploration noise.
-# Evidence: docs/studies/2026-12-15-falling-early.md, docs/studies/2026-12-24-reward-floor.md.
-only_positive_rewards: true
+# The paper's plain sum r_t. true: r_t = max(r_t, 0) (legged_gym's only_positive_rewards), which
+# learns to stand faster but hides every penalty in the steps it floors, the thermal barrier's
+# included (docs/studies/2026-12-24-reward-floor.md).
+only_positive_rewards: false
 
 sim:
   num_envs: 8192        # the paper's count, on a GPU

@@ -215,10 +215,12 @@ def test_reward_manager_scales_by_dt_and_drops_zero_weights():
 
 
 def test_only_positive_rewards_floor_a_step_at_zero_but_log_every_term():
-    """A world whose penalties outweigh survival earns 0, never less (so falling never pays);
-    the per-term episode sums still see the penalty."""
+    """The tasks take the paper's plain sum; with the floor on, a world whose penalties
+    outweigh survival earns 0, never less, and the per-term episode sums still see the
+    penalty."""
     cfg = load_task("olaf_stand").rewards
-    assert load_task("olaf_stand").only_positive_rewards
+    assert not load_task("olaf_stand").only_positive_rewards
+    assert not load_task("olaf_walk").only_positive_rewards
     only = {k: v for k, v in cfg.items() if k in ("survival", "leg_action_rate")}
     env = _env_with()
     env.actions.current[1, 0] = 10.0  # world 1: a 5 rad target jump on one leg joint

@@ -239,19 +239,7 @@ def test_wrong_type_names_key_and_type():
         ("runner.max_iterations=1.5", "'runner.max_iterations' expects int"),
         ("model.pt", "unexpected argument 'model.pt'"),
         ("device=tpu", "device=tpu: expected auto, cpu, cuda"),
-    ],
-)
-def test_more_config_errors_in_process(override, needle, capsys):
-    from olaf.rl.train import cli
-
-    assert cli(["task=olaf_walk", override]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("error: ") and needle in err[0], err
-
-
-@pytest.mark.parametrize(
-    "override, needle",
-    [
+        # right type, impossible value: refused when the configs are built, before any world
         ("runner.max_iterations=0", "runner.max_iterations=0: expected at least 1"),
         ("runner.max_iterations=-3", "runner.max_iterations=-3: expected at least 1"),
         ("ppo.gamma=1.5", "ppo.gamma=1.5: expected a discount in (0, 1]"),
@@ -270,8 +258,7 @@ def test_more_config_errors_in_process(override, needle, capsys):
         ("thermal.clip=[85,70]", "thermal.clip=[85.0, 70.0]: expected an ordered pair"),
     ],
 )
-def test_out_of_range_values_are_refused_when_the_task_is_built(override, needle, capsys):
-    """Right type, impossible value: one line naming the key, before any world is built."""
+def test_more_config_errors_in_process(override, needle, capsys):
     from olaf.rl.train import cli
 
     assert cli(["task=olaf_walk", override]) == 2

@@ -26,7 +26,7 @@ leg_action_acceleration: {weight: 0.5}
 neck_action_acceleration: {weight: 15.0}
 # Limits
 # the paper's weight; a doubled one did not lower the neck's level (docs/studies/2026-12-21-thermal-level.md)
-neck_temperature: {weight: 2.0, params: {t_max: 80.0, gamma: 0.312}}
+neck_temperature: {weight: 2.0, params: {gamma: 0.312}}   # T_max: thermal.T_max (envs/common.yaml)
 joint_limits: {weight: 0.5, params: {margin: 0.1, gamma: 20.0}}
 foot_foot_collision: {weight: 10.0}
 # Impact reduction

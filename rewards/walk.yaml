@@ -22,7 +22,7 @@ neck_action_rate: {weight: 10.0}
 leg_action_acceleration: {weight: 1.0}
 neck_action_acceleration: {weight: 10.0}
 # Limits
-neck_temperature: {weight: 2.0, params: {t_max: 80.0, gamma: 0.312}}
+neck_temperature: {weight: 2.0, params: {gamma: 0.312}}   # T_max: thermal.T_max (envs/common.yaml)
 joint_limits: {weight: 0.2, params: {margin: 0.1, gamma: 20.0}}
 foot_foot_collision: {weight: 10.0}
 # Impact reduction

@@ -9,7 +9,7 @@ import torch
 from olaf.config import ConfigError
 from olaf.managers.reward import RewardManager
 from olaf.rotations import quat_box_minus, quat_from_rpy
-from olaf.tasks import load_task
+from olaf.tasks import ThermalCfg, load_task
 from olaf.terms import rewards as R
 
 # Table III: standing / walking weights.
@@ -146,6 +146,7 @@ def _env_with(num=2, **state):
         joint_limits=limits,
         terminations=SimpleNamespace(terminated=torch.zeros(num, dtype=torch.bool)),
         sim=SimpleNamespace(physics_dt=1 / 600, decimation=12, set_impact_dv_max=lambda v: None),
+        cfg=SimpleNamespace(thermal=ThermalCfg()),  # T_max 80 degC, the thermal barrier's limit
     )
 
 
@@ -315,3 +316,14 @@ def test_joint_limits_term_covers_every_backbone_joint():
     env.state.q[0, 5] = 0.95  # ankle roll 0.05 past the upper margin (limits +-1 here)
     env.state.q[0, 14] = -0.95  # neck roll 0.05 past the lower margin
     assert _one(env, "joint_limits", margin=0.1, gamma=20.0) == pytest.approx(-2.0, rel=1e-4)
+
+
+def test_the_thermal_barrier_limit_is_the_tasks_one_t_max():
+    """thermal.T_max is the one place the limit is set: the barrier reads it unless the term
+    is given its own t_max."""
+    env = _env_with()
+    env.state.temperature_clipped[:, 12] = 78.0  # neck pitch, not cooling
+    assert _one(env, "neck_temperature") == 0.0  # below 80 degC: allowed
+    env.cfg = SimpleNamespace(thermal=ThermalCfg(T_max=75.0))
+    assert _one(env, "neck_temperature") == pytest.approx(-0.312 * 3.0, rel=1e-5)
+    assert R.neck_temperature(env, t_max=80.0)[0].item() == 0.0

@@ -137,7 +137,7 @@ def build_model(cfg, robot, pitch: float, max_offset: float = 0.7, step: float =
     offsets = np.arange(0.0, max_offset + 0.5 * step, step)
     return {
         "weight": float(term.weight),
-        "T_max": float(params["t_max"]),
+        "T_max": float(cfg.thermal.T_max if params["t_max"] is None else params["t_max"]),
         "gamma_T": float(params["gamma"]),
         "tracking_weight": float(rewards["neck_joint_position"].weight),
         "clip": tuple(float(c) for c in cfg.thermal.clip),

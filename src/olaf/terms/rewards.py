@@ -171,8 +171,10 @@ def neck_action_acceleration(env) -> torch.Tensor:
 # Limits
 
 
-def neck_temperature(env, t_max: float = 80.0, gamma: float = 0.312) -> torch.Tensor:
+def neck_temperature(env, t_max: float | None = None, gamma: float = 0.312) -> torch.Tensor:
     """Thermal CBF on the neck actuators, on temperatures clipped as the policy sees them.
+
+    ``t_max``: the task's ``thermal.T_max`` (80 degC, paper Table I) unless given here.
 
     dT/dt comes from the thermal model at the clipped temperature with the step's mean tau^2, so
     at the upper clip (85 degC) and tau = 0 the condition holds exactly when gamma <= 0.312.
@@ -180,7 +182,8 @@ def neck_temperature(env, t_max: float = 80.0, gamma: float = 0.312) -> torch.Te
     i = env.index.neck
     temperature = env.state.temperature_clipped[:, i]
     rate = env.state.temperature_rate_clipped[:, i]
-    return thermal_cbf_penalty(temperature, rate, t_max, gamma)
+    limit = env.cfg.thermal.T_max if t_max is None else t_max
+    return thermal_cbf_penalty(temperature, rate, limit, gamma)
 
 
 def joint_limits(env, margin: float = 0.1, gamma: float = 20.0) -> torch.Tensor:

@@ -123,7 +123,7 @@ def test_a_pretraining_setting_out_of_range_is_a_config_error(override):
     from olaf.train_cfg import TrainCfg
 
     section, key = override.split("=")[0].split(".")
-    with pytest.raises(ConfigError, match=f"'{section}': {key}="):
+    with pytest.raises(ConfigError, match=f"^{section}.{key}=0(.0)?: expected"):
         apply_overrides(TrainCfg(), [override])
 
 

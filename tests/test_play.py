@@ -201,7 +201,7 @@ def test_an_impossible_option_is_one_line_before_anything_runs(args, needle, cap
 
 def test_recordings_are_numbered_not_overwritten_and_out_makes_its_folder(tmp_path):
     from olaf.config import ConfigError
-    from olaf.rl.play import recording_path
+    from olaf.viz import recording_path
 
     default = tmp_path / "play_olaf_walk.rrd"
     assert recording_path(None, default) == default

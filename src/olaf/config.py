@@ -299,8 +299,8 @@ def from_dict(cls: type[T], data: Mapping, path: str = "") -> T:
             raise ConfigError(f"missing required key '{_join(path, name)}' ({need})")
     try:
         return cls(**kwargs)
-    except InvalidValue as e:
-        raise ConfigError(f"{_join(path, e.key)}={_show(e.value)}: expected {e.expected}") from None
+    except InvalidValue as e:  # the same line, under the full dotted key
+        raise ConfigError(str(InvalidValue(_join(path, e.key), e.value, e.expected))) from None
     except ValueError as e:  # a __post_init__ check; keep it one line and locate it
         raise ConfigError(f"'{path or cls.__name__}': {' '.join(str(e).split())}") from None
 

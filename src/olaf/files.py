@@ -20,9 +20,12 @@ class WriteError(RuntimeError):
 WRITE_FAULTS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM}
 
 
-def as_write_error(e: OSError) -> WriteError | None:
-    """A ``WriteError`` for an ``OSError`` that is a write fault, else None (a real bug)."""
-    if e.errno not in WRITE_FAULTS:
+def as_write_error(e: BaseException) -> WriteError | None:
+    """``e`` as a ``WriteError``: itself if it is one, one made for an ``OSError`` that is a write
+    fault, else None (a real bug, to be raised as it is)."""
+    if isinstance(e, WriteError):
+        return e
+    if not isinstance(e, OSError) or e.errno not in WRITE_FAULTS:
         return None
     where = f"{e.filename}" if e.filename else "an output file"
     return WriteError(f"cannot write {where} ({reason(e)})")
@@ -77,3 +80,14 @@ def make_dir(path: str | Path, exist_ok: bool = True) -> Path:
     except OSError as e:
         raise WriteError(f"cannot make folder {path} ({reason(e)})") from None
     return path
+
+
+def unique_path(path: str | Path) -> Path:
+    """``path``, or ``<stem>_1<suffix>``, ``_2``, ... where it exists: a default output name that
+    never overwrites an earlier run's file."""
+    path = Path(path)
+    candidate, n = path, 1
+    while candidate.exists():
+        candidate = path.with_name(f"{path.stem}_{n}{path.suffix}")
+        n += 1
+    return candidate

@@ -69,8 +69,10 @@ class OlafVectorEnv(VectorEnv):
         if ended:
             final = extras["final_obs"]
             for i in ended:
-                last = {"final_obs": self._out(final["policy"][i]), "final_info": {}}
-                last["final_info"] = {"critic": self._out(final["critic"][i])}
+                last = {
+                    "final_obs": self._out(final["policy"][i]),
+                    "final_info": {"critic": self._out(final["critic"][i])},
+                }
                 info = self._add_info(info, last, i)
         return (
             self._out(obs["policy"]),

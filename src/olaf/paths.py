@@ -36,14 +36,3 @@ _DEFAULT_CACHE = (
     else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "olaf"
 )
 CACHE_DIR = Path(os.environ.get("OLAF_CACHE", _DEFAULT_CACHE))
-
-
-def unique_path(path: Path) -> Path:
-    """``path``, or ``<stem>_1<suffix>``, ``_2``, ... where it exists: a default output name that
-    never overwrites an earlier run's file."""
-    path = Path(path)
-    candidate, n = path, 1
-    while candidate.exists():
-        candidate = path.with_name(f"{path.stem}_{n}{path.suffix}")
-        n += 1
-    return candidate

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -32,6 +33,23 @@ def viewer_available() -> bool:
     if not sys.platform.startswith("linux"):
         return True
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def recording_path(asked: str | Path | None, default: Path, option: str = "--out") -> Path:
+    """Where a rerun recording goes: the path asked for with ``option`` (its folder made), or
+    ``default`` numbered so as not to overwrite an earlier one. A path that cannot be one is a
+    ConfigError naming the option."""
+    from olaf.config import ConfigError
+    from olaf.files import unique_path
+
+    path = Path(asked) if asked else unique_path(default)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ConfigError(f"{option} {path}: cannot make its folder ({e.strerror})") from None
+    if path.is_dir():
+        raise ConfigError(f"{option} {path} is a folder: name a file, e.g. {path / 'run.rrd'}")
+    return path
 
 
 def _xyzw(wxyz: np.ndarray) -> np.ndarray:

@@ -81,13 +81,18 @@ def main(argv: list[str] | None = None) -> dict:
 
 def cli() -> int:
     from olaf.config import ConfigError
-    from olaf.files import WriteError
+    from olaf.files import WriteError, as_write_error
     from olaf.rl.checkpoint import CheckpointError
 
     try:
         main()
-    except (ConfigError, CheckpointError, WriteError, ValueError, FileNotFoundError) as e:
+    except (ConfigError, CheckpointError, ValueError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
+        return 2
+    except (WriteError, OSError) as e:  # a full disk or a read-only folder
+        if (fault := as_write_error(e)) is None:
+            raise
+        print(f"error: {fault}", file=sys.stderr)
         return 2
     return 0
 

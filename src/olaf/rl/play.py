@@ -40,6 +40,7 @@ from olaf.rl.checkpoint import (
     run_dir_of,
     task_config,
 )
+from olaf.rl.export import load_actor
 
 
 def parse_args(argv: list[str]):
@@ -124,8 +125,6 @@ def main(argv: list[str]) -> int:
     from olaf.env import OlafEnv
 
     env = OlafEnv(cfg, num_envs=args.worlds, device=device)
-    from olaf.rl.export import load_actor
-
     check_compatible(ckpt, data, cfg.name, obs_layout(env), env.num_actions)
     obs_td = lambda obs: TensorDict(dict(obs), batch_size=[env.num_envs], device=env.device)  # noqa: E731
     actor = load_actor(data, obs_td(env.obs), env.num_actions).to(env.device)
@@ -149,6 +148,8 @@ def main(argv: list[str]) -> int:
 
     log = None
     if not args.no_rerun:
+        from olaf.viz import recording_path
+
         out = recording_path(args.out, run_dir / f"play_{ckpt.stem}.rrd")
         log = PlayLog(env, out, spawn=args.spawn)
 
@@ -182,20 +183,6 @@ def main(argv: list[str]) -> int:
     how = f"interrupted after {done:.1f} of {seconds:.1f} s" if interrupted else f"{done:.1f} s"
     print(f"[{cfg.name}] {how} simulated in {wall:.1f} s: {stats.summary()}")
     return 130 if interrupted else 0
-
-
-def recording_path(asked: str | None, default: Path) -> Path:
-    """``--out`` as given (its folder made), or the default numbered so as not to overwrite."""
-    from olaf.paths import unique_path
-
-    path = Path(asked) if asked else unique_path(default)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ConfigError(f"--out {path}: cannot make its folder ({e.strerror})") from None
-    if path.is_dir():
-        raise ConfigError(f"--out {path} is a folder: name a file, e.g. {path / 'play.rrd'}")
-    return path
 
 
 class PlayStats:
@@ -352,10 +339,10 @@ def cli(argv: list[str] | None = None) -> int:
         if "--runtime" in argv:
             return run_in_runtime(argv)
         return main(argv)
-    except (ConfigError, CheckpointError, GeneratorError, WriteError) as e:
+    except (ConfigError, CheckpointError, GeneratorError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    except OSError as e:  # a full disk or a read-only folder met by another writer
+    except (WriteError, OSError) as e:  # a full disk or a read-only folder
         if (fault := as_write_error(e)) is None:
             raise
         print(f"error: {fault}", file=sys.stderr)

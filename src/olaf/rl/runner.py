@@ -111,11 +111,11 @@ class OlafLogger(Logger):
         with contextlib.redirect_stdout(buf):
             super().init_logging_writer()
         self._to_file(buf.getvalue())
-        if self.purge_step is not None and type(self.writer).__name__ == "SummaryWriter":
+        from torch.utils.tensorboard import SummaryWriter
+
+        if self.purge_step is not None and isinstance(self.writer, SummaryWriter):
             # Iterations logged after the checkpoint (a run killed between saves) are dropped
             # from TensorBoard's view, so that the curve does not hold them twice.
-            from torch.utils.tensorboard import SummaryWriter
-
             self.writer.close()
             self.writer = SummaryWriter(self.log_dir, flush_secs=10, purge_step=self.purge_step)
 

@@ -293,8 +293,7 @@ def cli(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except (WriteError, OSError) as e:  # a full disk or a read-only folder
-        fault = e if isinstance(e, WriteError) else as_write_error(e)
-        if fault is None:
+        if (fault := as_write_error(e)) is None:
             raise
         print(f"error: {fault}; free space or set log_root=, then resume the run", file=sys.stderr)
         return 2

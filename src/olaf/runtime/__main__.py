@@ -128,16 +128,16 @@ def main(argv=None) -> int:
         f"{'FELL' if s.fell else 'no fall'}{'; harness on' if args.harness else ''}"
     )
     if args.rerun or args.spawn:
-        from olaf.paths import unique_path
+        from olaf.config import ConfigError
         from olaf.runtime.rerun_log import write_rerun
+        from olaf.viz import recording_path
 
         # with --spawn alone the recording still goes to a file: a viewer may not open
-        out = (
-            Path(args.rerun)
-            if args.rerun
-            else unique_path(Path("runs/runtime") / f"{source.name}.rrd")
-        )
-        out.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            out = recording_path(args.rerun, Path("runs/runtime") / f"{source.name}.rrd", "--rerun")
+        except ConfigError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
         problem = write_rerun(rt, out, spawn=args.spawn)
         if problem:
             print(f"note: {problem}", file=sys.stderr)

@@ -22,8 +22,8 @@ import numpy as np  # noqa: E402
 from olaf.paths import REPO_ROOT  # noqa: E402
 from olaf.reference import load_library, load_reference_params, summary  # noqa: E402
 from olaf.reference.gait import LEFT, RIGHT  # noqa: E402
-from olaf.reference.library import solve_walk_command, support_margins  # noqa: E402
 from olaf.reference.params import replace  # noqa: E402
+from olaf.reference.walk_solve import solve_walk_command, support_margins  # noqa: E402
 from olaf.robot import load_robot  # noqa: E402
 
 FIG = REPO_ROOT / "docs" / "figures"

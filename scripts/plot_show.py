@@ -20,20 +20,28 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from olaf.robot import load_robot  # noqa: E402
-from olaf.runtime import show as sf  # noqa: E402
+from olaf.runtime.jaw_bench import jaw_study  # noqa: E402
+from olaf.runtime.linkages import ARM_LINKAGE, EYE_PITCH_LINKAGE, EYELID_LINKAGE  # noqa: E402
+from olaf.runtime.mechanisms import upper_jaw_angle  # noqa: E402
+from olaf.runtime.show_maps import (  # noqa: E402
+    fit_report,
+    fit_show_maps,
+    grid_samples,
+    region_from_robot,
+)
 
 DEG = 180.0 / np.pi
 
 
 def plot_maps(robot, out: Path) -> None:
-    region = sf.region_from_robot(robot)
-    maps = sf.fit_show_maps(region)
+    region = region_from_robot(robot)
+    maps = fit_show_maps(region)
     fig, ax = plt.subplots(2, 2, figsize=(11, 8.5))
     names = ("left_shoulder_swing", "left_shoulder_pitch")
     n = 81
-    f = sf.grid_samples(region, names, n)
-    _, a2 = sf.ARM_LINKAGE.actuator(f[:, 0], f[:, 1])
-    _, p_fit = sf.ARM_LINKAGE.functional(f[:, 0], maps.arm_a2(f))
+    f = grid_samples(region, names, n)
+    _, a2 = ARM_LINKAGE.actuator(f[:, 0], f[:, 1])
+    _, p_fit = ARM_LINKAGE.functional(f[:, 0], maps.arm_a2(f))
     S, P = (f[:, 0] * DEG).reshape(n, n), (f[:, 1] * DEG).reshape(n, n)
     c = ax[0, 0].contourf(S, P, (a2 * DEG).reshape(n, n), 20, cmap="viridis")
     fig.colorbar(c, ax=ax[0, 0], label="actuator 2 (deg)")
@@ -44,7 +52,7 @@ def plot_maps(robot, out: Path) -> None:
     lim = np.abs(err).max()
     c = ax[0, 1].contourf(S, P, err, 21, cmap="RdBu_r", vmin=-lim, vmax=lim)
     fig.colorbar(c, ax=ax[0, 1], label="pitch error (deg)")
-    rep = sf.fit_report(maps)["arm_2"]
+    rep = fit_report(maps)["arm_2"]
     ax[0, 1].set(
         xlabel="arm swing (deg)",
         ylabel="arm pitch (deg)",
@@ -54,8 +62,8 @@ def plot_maps(robot, out: Path) -> None:
     a = ax[1, 0]
     twin = a.twinx()
     for name, link, m, color in (
-        ("eye pitch", sf.EYE_PITCH_LINKAGE, maps.eye_pitch, "C0"),
-        ("eyelid", sf.EYELID_LINKAGE, maps.eyelid, "C1"),
+        ("eye pitch", EYE_PITCH_LINKAGE, maps.eye_pitch, "C0"),
+        ("eyelid", EYELID_LINKAGE, maps.eyelid, "C1"),
     ):
         key = "eye_pitch" if name == "eye pitch" else "eyelid"
         phi = np.linspace(*region[key], 301)
@@ -67,7 +75,7 @@ def plot_maps(robot, out: Path) -> None:
     twin.set_ylabel("functional error of the fit (deg, dotted)")
     a.legend(fontsize=8, loc="upper left")
     q = np.linspace(0.0, 0.6, 121)
-    ax[1, 1].plot(q * DEG, sf.upper_jaw_angle(q) * DEG, color="C3")
+    ax[1, 1].plot(q * DEG, upper_jaw_angle(q) * DEG, color="C3")
     ax[1, 1].set(
         xlabel="lower jaw opening (deg, actuator)",
         ylabel="upper jaw lift (deg)",
@@ -81,7 +89,7 @@ def plot_maps(robot, out: Path) -> None:
 
 
 def plot_jaw(robot, out: Path) -> dict:
-    j = sf.jaw_study(robot)
+    j = jaw_study(robot)
     ff, costume = j["feedforward"], j["costume"]
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.2))
     q = np.linspace(0.0, 0.6, 200)

@@ -21,19 +21,21 @@ import torch
 
 from olaf.eval import metrics
 from olaf.eval import thermal_fit as tf
+from olaf.eval import thermal_log as tl
+from olaf.eval import thermal_plant as tp
 
 REPO = Path(__file__).resolve().parents[1]
 TRUE = tf.ThermalParams(alpha=0.038, beta=0.377, T_ambient=43.94)  # paper Table I
 
 
-def first_order_log(params, minutes=20.0, seed=0, T0=50.0) -> tf.ThermalLog:
+def first_order_log(params, minutes=20.0, seed=0, T0=50.0) -> tl.ThermalLog:
     """Torque held for 1-10 s at random levels (head poses) with noise; T from the Euler model."""
     rng = np.random.default_rng(seed)
-    n = int(minutes * 60 / tf.DT)
+    n = int(minutes * 60 / tl.DT)
     levels = rng.uniform(-3.0, 3.0, size=n // 100 + 1)
     tau = np.repeat(levels, 100)[:n] + 0.2 * rng.standard_normal(n)
     T = tf.euler_simulate(params, tau**2, T0)
-    return tf.ThermalLog(np.arange(n) * tf.DT, tau, T)
+    return tl.ThermalLog(np.arange(n) * tl.DT, tau, T)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -76,16 +78,16 @@ def test_csv_round_trip_gaps_and_resampling(tmp_path):
     log = first_order_log(TRUE, minutes=6.0)
     # Two sessions in one file, 30 s apart; the second logged at 100 Hz (the sensor holds).
     a, b = log.time_s < 120, log.time_s >= 150
-    t2 = np.stack((log.time_s[b], log.time_s[b] + tf.DT / 2), 1).ravel()
+    t2 = np.stack((log.time_s[b], log.time_s[b] + tl.DT / 2), 1).ravel()
     tau2 = np.repeat(log.torque[b], 2)
     T2 = np.repeat(log.temperature[b], 2)
-    mixed = tf.ThermalLog(
+    mixed = tl.ThermalLog(
         np.concatenate((log.time_s[a], t2)),
         np.concatenate((log.torque[a], tau2)),
         np.concatenate((log.temperature[a], T2)),
     )
-    back = tf.read_log(tf.write_log(tmp_path / "log.csv", mixed))
-    segs = tf.to_segments(back)
+    back = tl.read_log(tl.write_log(tmp_path / "log.csv", mixed))
+    segs = tl.to_segments(back)
     assert len(segs) == 2 and segs[0].time_s[-1] < 120 and segs[1].time_s[0] >= 150
     assert len(segs[1]) == b.sum()  # back on the 50 Hz grid
     params, info = tf.fit(back, "output")
@@ -93,12 +95,12 @@ def test_csv_round_trip_gaps_and_resampling(tmp_path):
     assert len(info["segment_T0_C"]) == 2
     with pytest.raises(ValueError, match="missing column"):
         (tmp_path / "bad.csv").write_text("t,tau\n0,1\n")
-        tf.read_log(tmp_path / "bad.csv")
+        tl.read_log(tmp_path / "bad.csv")
 
 
 @pytest.fixture(scope="module")
 def demo(robot):
-    return tf.demo_logs(seed=0, robot=robot)
+    return tp.demo_logs(seed=0, robot=robot)
 
 
 def test_richer_plant_fit_predicts_unseen_ten_minutes_like_the_paper(demo):
@@ -108,8 +110,8 @@ def test_richer_plant_fit_predicts_unseen_ten_minutes_like_the_paper(demo):
     params, _ = tf.fit(demo["fit"], "output")
     v = tf.validate(params, demo["validation"])
     assert v["mae_C"] < 2.5, v["mae_C"]
-    assert len(demo["validation"]) == 10 * 60 / tf.DT and len(demo["fit"]) == 20 * 60 / tf.DT
-    plant = tf.TwoNodePlant()
+    assert len(demo["validation"]) == 10 * 60 / tl.DT and len(demo["fit"]) == 20 * 60 / tl.DT
+    plant = tp.TwoNodePlant()
     A = np.array([[-plant.k_wh, plant.k_wh], [plant.k_hw, -(plant.k_hw + plant.k_ha)]])
     fast, slow = sorted(-1.0 / np.linalg.eigvals(A).real)
     assert fast < 1.0 / params.alpha < slow, (fast, 1 / params.alpha, slow)
@@ -120,14 +122,14 @@ def test_richer_plant_fit_predicts_unseen_ten_minutes_like_the_paper(demo):
 
 
 def test_head_motions_stay_in_the_standing_command_range():
-    t, q, qd, qdd = tf.head_motion_program(120.0, np.random.default_rng(0))
+    t, q, qd, qdd = tp.head_motion_program(120.0, np.random.default_rng(0))
     assert q[:, 0].min() >= -0.7 - 0.031 and q[:, 0].max() <= 0.4 + 0.031
-    np.testing.assert_allclose(np.gradient(q[:, 1], tf.DT), qd[:, 1], atol=0.05)
+    np.testing.assert_allclose(np.gradient(q[:, 1], tl.DT), qd[:, 1], atol=0.05)
 
 
 def test_thermal_fit_cli_on_a_csv(tmp_path):
-    tf.write_log(tmp_path / "fit.csv", first_order_log(TRUE, minutes=5.0))
-    tf.write_log(tmp_path / "val.csv", first_order_log(TRUE, minutes=2.0, seed=5, T0=70.0))
+    tl.write_log(tmp_path / "fit.csv", first_order_log(TRUE, minutes=5.0))
+    tl.write_log(tmp_path / "val.csv", first_order_log(TRUE, minutes=2.0, seed=5, T0=70.0))
     out = subprocess.run(
         [
             sys.executable,

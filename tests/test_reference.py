@@ -23,7 +23,8 @@ from olaf.reference import (
 )
 from olaf.reference import path_frame as pf
 from olaf.reference.gait import LEFT, RIGHT, WalkCycle, foot_geometry
-from olaf.reference.library import library_key, solve_walk_command, support_margins, walk_qacc
+from olaf.reference.library import library_key
+from olaf.reference.walk_solve import solve_walk_command, support_margins, walk_qacc
 from olaf.rotations import quat_conj, quat_from_rpy, quat_mul, quat_to_rotvec
 
 # Walking: a small grid with the extreme commands (corners) and zero (the real one is 5 x 5 x 5).

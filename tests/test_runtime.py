@@ -555,7 +555,8 @@ def test_the_demo_show_walks_its_square_without_a_fall_on_the_shipped_policies(r
     import os
 
     from olaf.runtime.__main__ import _shipped_onnx
-    from olaf.runtime.loop import Runtime, walked_distance
+    from olaf.runtime.loop import Runtime
+    from olaf.runtime.records import walked_distance
 
     paths = os.environ.get("OLAF_POLICIES")
     files = paths.split(":") if paths else _shipped_onnx()  # as the CLI runs the demo
@@ -578,7 +579,7 @@ def test_unknown_clip_in_a_show_is_an_error(robot, library):
 def test_walked_distance_compares_the_commanded_path_with_the_torso_travel():
     """The show check: 4 s at a commanded 0.3 m/s is 1.2 m of path; a torso that waddles
     (+-2.5 cm sideways at 1.4 Hz) along it travels 1.2 m, one that steps in place almost none."""
-    from olaf.runtime.loop import TickLog, walked_distance
+    from olaf.runtime.records import TickLog, walked_distance
 
     def log(speed_of_torso):
         L = TickLog()

@@ -7,19 +7,28 @@ import mujoco
 import numpy as np
 import pytest
 
-from olaf.runtime import show
-from olaf.runtime.show import (
-    ARM_LINKAGE,
-    EYE_PITCH_LINKAGE,
-    EYELID_LINKAGE,
+from olaf.runtime.costume import CostumeModel, fit_jaw_feedforward
+from olaf.runtime.jaw_bench import bench_model, measure_jaw_holding_torque, run_bench, track_jaw
+from olaf.runtime.linkages import ARM_LINKAGE, EYE_PITCH_LINKAGE, EYELID_LINKAGE, JAW_LINKAGE
+from olaf.runtime.mechanisms import (
+    EYEBROW,
     JAW,
-    JAW_LINKAGE,
-    REPORTED_FIT_ERROR,
+    LEFT_EYE_YAW,
+    RIGHT_EYE_YAW,
     SHOW_JOINTS,
-    CostumeModel,
-    ServoGains,
-    ShowController,
     ShowMechanisms,
+    forward_kinematics,
+    upper_jaw_angle,
+)
+from olaf.runtime.show import ServoGains, ShowController
+from olaf.runtime.show_maps import (
+    DEFAULT_REGION,
+    REPORTED_FIT_ERROR,
+    fit_report,
+    fit_show_maps,
+    grid_samples,
+    region_from_robot,
+    uniform_samples,
 )
 
 FOUR_BARS = (EYE_PITCH_LINKAGE, EYELID_LINKAGE)
@@ -28,20 +37,20 @@ JAW_SAMPLES = np.linspace(0.01, 0.59, 15)  # the jaw range, clear of its hard st
 
 @pytest.fixture(scope="module")
 def region(robot):
-    return show.region_from_robot(robot)
+    return region_from_robot(robot)
 
 
 @pytest.fixture(scope="module")
 def maps(region):
-    return show.fit_show_maps(region)
+    return fit_show_maps(region)
 
 
 def test_functional_region_is_the_mjcf_joint_range(region):
-    assert region == show.DEFAULT_REGION
+    assert region == DEFAULT_REGION
 
 
 def test_arm_loop_closes_and_forward_kinematics_inverts_it(region):
-    f = show.uniform_samples(region, ("left_shoulder_swing", "left_shoulder_pitch"), 500, seed=7)
+    f = uniform_samples(region, ("left_shoulder_swing", "left_shoulder_pitch"), 500, seed=7)
     a1, a2 = ARM_LINKAGE.actuator(f[:, 0], f[:, 1])
     assert np.all(np.isfinite(a2))
     np.testing.assert_array_equal(a1, f[:, 0])  # arm swing maps directly to actuator 1
@@ -64,7 +73,7 @@ def test_arm_pitch_is_coupled_through_both_actuators(region):
 
 
 def test_arm_has_no_singularity_in_the_functional_region(region):
-    f = show.grid_samples(region, ("left_shoulder_swing", "left_shoulder_pitch"), 41)
+    f = grid_samples(region, ("left_shoulder_swing", "left_shoulder_pitch"), 41)
     _, a2 = ARM_LINKAGE.actuator(f[:, 0], f[:, 1])
     fk, ik = ARM_LINKAGE.transmission(f[:, 0], f[:, 1], a2)
     assert fk.min() > 0.4 and ik.min() > 0.4  # docs/runtime.md: both >= 0.4
@@ -89,7 +98,7 @@ def test_four_bars_close_and_invert(link, region):
 
 
 def test_upper_jaw_follows_the_lower_jaw():
-    up = show.upper_jaw_angle(np.array([0.0, 0.3, 0.6]))
+    up = upper_jaw_angle(np.array([0.0, 0.3, 0.6]))
     assert abs(up[0]) < 1e-9 and 0 < up[1] < up[2] < 0.6  # lifts, by a fraction of the opening
 
 
@@ -123,7 +132,7 @@ def test_maps_have_the_papers_form(maps):
     assert maps.eye_pitch.degree == 1 and maps.eyelid.degree == 1
     f = np.array([0.5, 0.3, -0.2, 0.9, 0.4, 0.1, 0.3, -0.4, 0.2, 0.6])
     a = maps.to_actuator(f)
-    direct = [0, 2, JAW, show.EYEBROW, show.LEFT_EYE_YAW, show.RIGHT_EYE_YAW]
+    direct = [0, 2, JAW, EYEBROW, LEFT_EYE_YAW, RIGHT_EYE_YAW]
     np.testing.assert_array_equal(a[direct], f[direct])  # arm swing and the direct drives
     assert a[1] != f[1] and a[3] != f[3]
 
@@ -131,8 +140,8 @@ def test_maps_have_the_papers_form(maps):
 def test_fits_are_within_the_reported_error(region):
     """On a fit from other samples and a dense grid, the functional error stays under the numbers
     docs/runtime.md reports, and is not trivially small (the mechanisms are not linear)."""
-    maps = show.fit_show_maps(region, seed=11)
-    report = show.fit_report(maps)
+    maps = fit_show_maps(region, seed=11)
+    report = fit_report(maps)
     for name, bound in REPORTED_FIT_ERROR.items():
         err = report[name]
         assert err.functional_max <= bound, (name, err)
@@ -142,13 +151,13 @@ def test_fits_are_within_the_reported_error(region):
 
 def test_first_order_is_not_enough_for_the_arm(region):
     """Why the arm needs its cubic: a linear map is several times worse."""
-    linear = show.fit_show_maps(region, arm_degree=1)
-    assert show.fit_report(linear)["arm_2"].functional_max > 3 * REPORTED_FIT_ERROR["arm_2"]
+    linear = fit_show_maps(region, arm_degree=1)
+    assert fit_report(linear)["arm_2"].functional_max > 3 * REPORTED_FIT_ERROR["arm_2"]
 
 
 @pytest.fixture(scope="module")
 def bench_ctrl(robot, maps):
-    model = show.bench_model(robot, gravity=False)
+    model = bench_model(robot, gravity=False)
     return ShowController(model, maps, ServoGains.from_robot(robot))
 
 
@@ -159,8 +168,8 @@ def test_pd_in_actuator_space_reaches_functional_targets(bench_ctrl, maps, regio
     data = mujoco.MjData(ctrl.model)
     ctrl.reset(data)
     target = np.array([0.8, 1.0, -0.9, 0.6, 0.4, 0.2, -0.3, 0.3, -0.3, 0.9])
-    q, _ = show.run_bench(ctrl, data, np.repeat(target[None], 150, axis=0))  # 3 s to settle
-    exact = show.forward_kinematics(maps.to_actuator(target))
+    q, _ = run_bench(ctrl, data, np.repeat(target[None], 150, axis=0))  # 3 s to settle
+    exact = forward_kinematics(maps.to_actuator(target))
     np.testing.assert_allclose(q[-1], exact, atol=2e-3)
     assert np.abs(q[-1] - target).max() < REPORTED_FIT_ERROR["arm_2"]
 
@@ -183,8 +192,8 @@ def test_show_controller_refuses_position_servos(robot, maps):
 @pytest.fixture(scope="module")
 def jaw_data(robot):
     costume = CostumeModel()
-    q, tau = show.measure_jaw_holding_torque(robot, costume, JAW_SAMPLES)
-    ff, rms = show.fit_jaw_feedforward(q, tau)
+    q, tau = measure_jaw_holding_torque(robot, costume, JAW_SAMPLES)
+    ff, rms = fit_jaw_feedforward(q, tau)
     return costume, q, tau, ff, rms
 
 
@@ -210,8 +219,8 @@ def test_jaw_feedforward_improves_tracking(robot, jaw_data):
     t = np.arange(0.0, 3.0, 0.02)
     # a spoken line: syllables (open-close at 2.5 Hz) with a pause, mouth shut at the end
     target = np.where(t < 2.0, 0.25 * (1 - np.cos(2 * math.pi * 2.5 * t)) * (t % 1.0 < 0.8), 0.0)
-    err_pd = show.track_jaw(robot, costume, None, target) - target
-    err_ff = show.track_jaw(robot, costume, ff, target) - target
+    err_pd = track_jaw(robot, costume, None, target) - target
+    err_ff = track_jaw(robot, costume, ff, target) - target
     rms_pd, rms_ff = np.sqrt(np.mean(err_pd**2)), np.sqrt(np.mean(err_ff**2))
     assert rms_ff < 0.75 * rms_pd
     # holding the closed mouth: the tension pushes it open without feedforward

@@ -3,22 +3,24 @@ row so that a run cut short (a device call's time limit) still leaves what it me
 
 from __future__ import annotations
 
+import argparse
+import gc
 import json
 import platform
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+import mujoco_warp as mjw
+import numpy as np
 import torch
+import warp as wp
 
 from olaf.files import write_text
 
 
 def device_meta(device: str) -> dict:
     """Device, its name, the software versions and the host: what a reader needs to compare."""
-    import mujoco_warp as mjw
-    import warp as wp
-
     cuda = device.startswith("cuda")
     name = torch.cuda.get_device_name(torch.device(device)) if cuda else wp.get_device("cpu").name
     return {
@@ -48,8 +50,6 @@ def run_rows(
     key: str = "rows",
 ) -> list[dict]:
     """measure(*case) for each case, with a progress line before and the file rewritten after."""
-    import gc
-
     rows: list[dict] = []
     for case in cases:
         print(f"[{label}] {', '.join(map(str, case))} ...", flush=True)
@@ -65,8 +65,6 @@ def run_rows(
 
 def task_parser(doc: str, warmup: int, prog: str | None = None):
     """The arguments of the per-task benchmarks (env, train): device, tasks, worlds, file."""
-    import argparse
-
     ap = argparse.ArgumentParser(
         prog=prog, description=doc, formatter_class=argparse.RawTextHelpFormatter
     )
@@ -108,8 +106,6 @@ def solver_load(sim, steps: int = 10) -> dict:
     MuJoCo-Warp's solver loop runs until the slowest world has converged (or ``opt.iterations``),
     so on a GPU a substep costs the worst world's iterations, not the mean's. Iterations are
     those of each step's last substep."""
-    import numpy as np
-
     d, n = sim.data, sim.num_worlds
     contacts, its = [], []
     for _ in range(steps):

@@ -20,25 +20,28 @@ the first offending call.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import sysconfig
 import time
 import traceback
 from pathlib import Path
 from typing import NamedTuple
 
 import torch
+import warp
 
 from olaf.bench.common import run_tasks, solver_load, task_parser
-from olaf.profiling import launches_by_stage, synchronize
+from olaf.bench.physics import bare_step, bench_worlds, timed
+from olaf.bench.report import env_table, stages_table
+from olaf.env import make_env
+from olaf.profiling import HostSyncError, launches_by_stage, no_host_sync, synchronize
+from olaf.sim import default_device
 
 
 def _is_caller_code(filename: str) -> bool:
     """Whether a traceback frame is this package's or its caller's code: not the sync guard, not
     a library (site-packages, or wherever torch and Warp were imported from: on the GPU host a
     --target directory that is not site-packages)."""
-    import sysconfig
-
-    import warp
-
     if filename.startswith("<"):  # generated code (torch.fx, exec): not where to look
         return False
     path = Path(filename).resolve()
@@ -80,10 +83,6 @@ def host_sync_check(env, steps: int) -> str:
     guard swaps torch functions, which the compiled graphs guard on, so inside it they would be
     compiled again (the compile itself then runs under the guard) and the code checked would not
     be the code that trains. On the CPU that leaves nothing to check for it."""
-    import contextlib
-
-    from olaf.profiling import HostSyncError, no_host_sync
-
     dev = env.device
     cuda = dev.type == "cuda"
     actions = [0.3 * torch.randn(env.num_envs, env.num_actions, device=dev) for _ in range(steps)]
@@ -128,9 +127,6 @@ def bench_env(
     actions: str = "random",
     cuda_graph: bool = False,
 ) -> dict:
-    from olaf.bench.physics import bare_step, bench_worlds, timed
-    from olaf.env import make_env
-
     if compiled:  # every env shares the compiled functions' cache: start each row afresh
         torch._dynamo.reset()
     # as training runs it: no overflow check inside the step; one at the end (below)
@@ -224,16 +220,12 @@ def bench_env(
 
 
 def print_table(rows: list[dict], device: str) -> None:
-    from olaf.bench.report import env_table, stages_table
-
     print(f"\nOlaf environment step on {device} (rates summed over worlds)\n")
     print(env_table({"rows": rows}))
     print(stages_table({"rows": rows}, every_row=True))
 
 
 def main(argv=None) -> list[dict]:
-    from olaf.sim import default_device
-
     ap = task_parser(__doc__, warmup=3, prog="python -m olaf.bench.env")
     ap.add_argument("--steps", type=int, default=None, help="timed steps (CPU 10, CUDA 100)")
     ap.add_argument(

@@ -26,6 +26,10 @@ import torch
 import warp as wp
 
 from olaf.bench.common import device_meta, run_rows, solver_load
+from olaf.bench.report import physics_table
+from olaf.reference import bench_generator
+from olaf.robot import load_robot
+from olaf.sim import Simulator, check_graph, default_device
 
 CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
@@ -61,8 +65,6 @@ def bare_step(sim, use_graph: bool = True):
 
 
 def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, use_graph: bool):
-    from olaf.sim import Simulator, check_graph
-
     t0 = time.perf_counter()
     sim = Simulator(robot, num_worlds, device=device, use_graph=use_graph, check_every=0)
     setup_s = time.perf_counter() - t0
@@ -83,8 +85,6 @@ def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, u
     full_s = timed(sim, sim.step, steps)
     sim.check()  # raises if the run overflowed a buffer: the numbers would be meaningless
     solver = solver_load(sim)  # the contacts and solver iterations the full step paid for
-    from olaf.reference import bench_generator
-
     # The reference generator runs once per policy step beside the simulator step (issue: it must
     # cost well under it); timed here at the same world count and device.
     ref = bench_generator(num_worlds, "walk", device=sim.torch_device, repeats=max(steps, 5))
@@ -119,16 +119,11 @@ def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, u
 
 
 def print_table(rows: list[dict], device: str) -> None:
-    from olaf.bench.report import physics_table
-
     print(f"\nOlaf physics throughput on {device} (summed over worlds)\n")
     print(physics_table({"results": rows}))
 
 
 def main(argv=None) -> list[dict]:
-    from olaf.robot import load_robot
-    from olaf.sim import default_device
-
     ap = argparse.ArgumentParser(
         prog="python -m olaf.bench.physics",
         description=__doc__,

@@ -11,8 +11,11 @@ allows (``graph_verdict``). ``scripts/gpu_session.sh`` runs it once per host.
 from __future__ import annotations
 
 import math
+import time
 
 import torch
+
+from olaf.env import make_env
 
 
 def compare_steps(reference, others: dict, steps: int = 40, action_gain: float = 0.2) -> dict:
@@ -111,9 +114,6 @@ def check_step_graph(
     differ is the GPU's order of atomic sums in the solver (and, with a fixed solver loop, its
     extra iterations). Returns the report; raises if the recorded step is further from the
     eager one than ``graph_verdict`` allows."""
-    import time
-
-    from olaf.env import make_env
 
     def build(graph: bool):
         flag = f"sim.cuda_graph={str(graph).lower()}"

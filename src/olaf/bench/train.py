@@ -14,16 +14,28 @@ about 114k environment steps per second end to end.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import tempfile
 import time
 from pathlib import Path
 
 import torch
+import warp as wp
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")  # rsl-rl imports GitPython
 
 from olaf.bench.common import run_tasks, task_parser
 from olaf.bench.env import gpu_memory_used_gb
+from olaf.bench.report import PAPER_STEPS_PER_S, train_table
+from olaf.env import OlafEnv
 from olaf.profiling import synchronize
+from olaf.rl.checkpoint import checkpoint_infos
+from olaf.rl.runner import OlafRunner
+from olaf.rl.vecenv import OlafVecEnv
+from olaf.sim import default_device
+from olaf.tasks import load_task
+from olaf.train_cfg import TrainCfg
 
 CPU_WORLDS = (1, 16, 64)
 CUDA_WORLDS = (1024, 4096, 8192)
@@ -32,16 +44,6 @@ CUDA_WORLDS = (1024, 4096, 8192)
 def bench_ppo(
     task: str, num_worlds: int, device: str, iterations: int, warmup: int, overrides=()
 ) -> dict:
-    os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
-    import dataclasses
-
-    from olaf.env import OlafEnv
-    from olaf.rl.checkpoint import checkpoint_infos
-    from olaf.rl.runner import OlafRunner
-    from olaf.rl.vecenv import OlafVecEnv
-    from olaf.tasks import load_task
-    from olaf.train_cfg import TrainCfg
-
     cfg = load_task(task, [*overrides, f"sim.num_envs={num_worlds}", f"sim.device={device}"])
     train = dataclasses.replace(TrainCfg(task=task), device=device)
     # as train.py builds it: the overflow check runs once per iteration, not inside the step
@@ -84,18 +86,12 @@ def bench_ppo(
 
 
 def print_table(rows: list[dict], device: str) -> None:
-    from olaf.bench.report import PAPER_STEPS_PER_S, train_table
-
     print(f"\nOlaf PPO iteration on {device} (24 steps per world per iteration)\n")
     print(train_table({"rows": rows}))
     print(f"(paper: {PAPER_STEPS_PER_S:,.0f} env steps/s end to end on one RTX 4090)")
 
 
 def main(argv=None) -> list[dict]:
-    import warp as wp
-
-    from olaf.sim import default_device
-
     ap = task_parser(__doc__, warmup=2, prog="python -m olaf.bench.train")
     ap.add_argument("--iterations", type=int, default=None, help="timed (CPU 2, CUDA 10)")
     args = ap.parse_args(argv)

@@ -16,14 +16,22 @@ Experiments (each prints a table, writes JSON, saves runs/eval/eval_<experiment,
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 
 os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 
+from olaf.config import ArgumentParser, ConfigError, parse_cli
+from olaf.files import WriteError, as_write_error
+from olaf.rl.checkpoint import CheckpointError
+
 EXPERIMENTS = {  # name: (module, one line)
     "tracking": ("olaf.eval.tracking", "joint-tracking error, falls, velocity, pushes"),
-    "thermal-fit": ("olaf.eval.thermal_fit", "fit (alpha, beta, T_ambient) from a log; --demo"),
+    "thermal-fit": (
+        "olaf.eval.thermal_fit_experiment",
+        "fit (alpha, beta, T_ambient) from a log; --demo",
+    ),
     "thermal-reward": ("olaf.eval.thermal_reward", "neck temperature with/without the reward"),
     "impact": ("olaf.eval.impact", "swing profiles, touchdown speed, footfall sound"),
     "heel-toe": ("olaf.eval.heel_toe", "flat-foot vs heel-toe: tracking, sole pitch"),
@@ -31,11 +39,10 @@ EXPERIMENTS = {  # name: (module, one line)
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    import importlib
-
-    from olaf.config import ArgumentParser
-
+def build_parser(experiment: str | None = None) -> argparse.ArgumentParser:
+    """The command line. Only ``experiment``'s module is imported for its description and
+    options: a policy experiment's module loads the environment, which the others, the list of
+    experiments (``--help``) and a mistyped name need not wait for."""
     p = ArgumentParser(
         prog="python -m olaf.eval",
         description=__doc__.split("\n\n")[0],
@@ -44,15 +51,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="experiment", required=True, metavar="experiment")
     for name, (module, summary) in EXPERIMENTS.items():
-        mod = importlib.import_module(module)
-        doc = (mod.__doc__ or "").strip()
+        mod = importlib.import_module(module) if name == experiment else None
         sp = sub.add_parser(
             name,
             help=summary,
-            description=doc,
+            description=None if mod is None else (mod.__doc__ or "").strip(),
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
-        mod.add_arguments(sp)
+        if mod is not None:
+            mod.add_arguments(sp)
         sp.add_argument("--json", help="result file (default runs/eval/<experiment, - as _>.json)")
         sp.add_argument(
             "--figure", help="figure file (default runs/eval/eval_<experiment, - as _>.png)"
@@ -65,14 +72,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def chosen_experiment(positional: list[str]) -> str | None:
+    """The experiment named on the command line: its first word that is not an option (the
+    parser has no option of its own that takes a value)."""
+    return next((a for a in positional if not a.startswith("-")), None)
+
+
 def main(argv: list[str] | None = None) -> dict:
-    import importlib
-
-    from olaf.config import parse_cli
-
     argv = sys.argv[1:] if argv is None else list(argv)
     positional, overrides = parse_cli(argv)
-    args = build_parser().parse_args(positional)
+    args = build_parser(chosen_experiment(positional)).parse_args(positional)
     args.overrides = overrides
     if overrides and args.experiment == "thermal-fit":
         raise SystemExit(f"thermal-fit takes no key=value overrides: {overrides}")
@@ -80,10 +89,6 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 def cli() -> int:
-    from olaf.config import ConfigError
-    from olaf.files import WriteError, as_write_error
-    from olaf.rl.checkpoint import CheckpointError
-
     try:
         main()
     except (ConfigError, CheckpointError, ValueError, FileNotFoundError) as e:

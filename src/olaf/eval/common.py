@@ -13,12 +13,26 @@ import dataclasses
 import os
 import sys
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import torch
 
 os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")  # rsl-rl imports GitPython
+
+from olaf.config import apply_overrides, from_dict, load_yaml
+from olaf.env import OlafEnv
+from olaf.managers.command import nominal_command as nominal_of_ranges
+from olaf.rl.checkpoint import (
+    check_compatible,
+    layout_hash,
+    load_checkpoint,
+    obs_layout,
+    task_config,
+)
+from olaf.rl.export import load_actor, read_torchscript
+from olaf.tasks import TaskCfg, load_task
 
 RANDOMIZATION_EVENTS = (
     "randomize_friction",
@@ -38,22 +52,16 @@ class Policy:
     """
 
     def __init__(self, path: str | Path, overrides=(), label: str | None = None):
-        from olaf.config import apply_overrides
-
         self.path = Path(path)
         self.overrides = list(overrides)
         self.scripted = None
         self.data = None
         if _is_torchscript(self.path):
-            from olaf.rl.export import read_torchscript
-
             self.scripted, self.meta = read_torchscript(self.path)
             self.cfg = apply_overrides(_config_near(self.path, self.meta["task"]), self.overrides)
             self.infos = {"task": self.meta["task"], "code_revision": self.meta["code_revision"]}
             self.iterations = None
         else:
-            from olaf.rl.checkpoint import load_checkpoint, task_config
-
             self.path, self.data = load_checkpoint(self.path)
             self.cfg = task_config(self.data, self.overrides)
             self.infos = self.data["infos"]
@@ -84,8 +92,6 @@ class Policy:
 
     def make_env(self, num_envs: int, device: str = "cpu", **setting):
         """The policy's task in the evaluation setting (``eval_task``), actor bound to it."""
-        from olaf.env import OlafEnv
-
         if device == "auto":
             device = "cuda:0" if torch.cuda.is_available() else "cpu"
         cfg = eval_task(self.cfg, device=device, **setting)
@@ -94,16 +100,12 @@ class Policy:
         return env
 
     def _bind(self, env) -> None:
-        from olaf.rl.checkpoint import check_compatible, layout_hash, obs_layout
-
         if self.scripted is not None:
             if self.meta["layout_hash"] != layout_hash(obs_layout(env), env.num_actions):
                 raise ValueError(f"{self.path}: observation layout differs from the environment")
             self.actor = self.scripted.to(env.device)
             return
         from tensordict import TensorDict
-
-        from olaf.rl.export import load_actor
 
         check_compatible(self.path, self.data, self.cfg.name, obs_layout(env), env.num_actions)
         td = TensorDict(dict(env.obs), batch_size=[env.num_envs], device=env.device)
@@ -119,8 +121,6 @@ class Policy:
 
 
 def _is_torchscript(path: Path) -> bool:
-    import zipfile
-
     if not path.is_file() or not zipfile.is_zipfile(path):
         return False
     with zipfile.ZipFile(path) as z:
@@ -128,9 +128,6 @@ def _is_torchscript(path: Path) -> bool:
 
 
 def _config_near(path: Path, task: str):
-    from olaf.config import from_dict, load_yaml
-    from olaf.tasks import TaskCfg, load_task
-
     for d in (path.parent, path.parent.parent):
         f = d / "config.yaml"
         if f.exists():
@@ -231,9 +228,7 @@ def rollout(env, policy: Policy, steps: int, command=None, record=None, stop=Non
 
 def nominal_command(env) -> torch.Tensor:
     """g with every dimension at zero where its range contains it, else the range's middle."""
-    from olaf.managers.command import nominal_command as nominal
-
-    return nominal(env.commands.low, env.commands.high)
+    return nominal_of_ranges(env.commands.low, env.commands.high)
 
 
 def command_vector(env, **values) -> torch.Tensor:

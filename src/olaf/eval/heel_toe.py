@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from olaf.eval import metrics
+from olaf.eval import metrics, report
 from olaf.eval.common import Policy, classify
 from olaf.eval.gait import add_walk_arguments, profile, walk_run
 
@@ -38,8 +38,6 @@ def analyse(a: dict, bins: int) -> dict:
 
 
 def run(args) -> dict:
-    from olaf.eval import report
-
     pols = [Policy(p, args.overrides) for p in args.checkpoints]
     flat, heel_toe = classify(pols, lambda p: not p.heel_toe, "trained on the flat-foot reference")
     runs = {
@@ -70,8 +68,6 @@ def run(args) -> dict:
 
 
 def table(out: dict) -> str:
-    from olaf.eval.report import format_table
-
     rows = []
     for k, name in (("flat", "flat-foot reference"), ("heel_toe", "heel-toe reference")):
         r = out[k]
@@ -88,7 +84,7 @@ def table(out: dict) -> str:
             ]
         )
     vx = out["heel_toe"]["command"]["vx"]
-    return format_table(
+    return report.format_table(
         [
             "policy",
             "tracking (deg)",
@@ -104,8 +100,6 @@ def table(out: dict) -> str:
 
 
 def plot(out: dict, bins: int, path):
-    from olaf.eval import report
-
     plt = report.pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(11, 3.6), sharey=True, constrained_layout=True)
     phase = (np.arange(bins) + 0.5) / bins

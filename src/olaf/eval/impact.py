@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from olaf.eval import metrics
+from olaf.eval import metrics, report
 from olaf.eval.common import Policy, classify
 from olaf.eval.gait import add_walk_arguments, profile, walk_run
+from olaf.eval.paper import IMPACT as PAPER
 
-PAPER = {"sound_drop_dB": 13.5, "minutes": 5.0}
 LEFT = 0
 
 
@@ -54,8 +54,6 @@ def analyse(a: dict, bins: int) -> dict:
 
 
 def run(args) -> dict:
-    from olaf.eval import report
-
     pols = [Policy(p, args.overrides) for p in args.checkpoints]
     baseline, impact = classify(
         pols, lambda p: p.reward_weight("impact_reduction") == 0.0, "trained without the reward"
@@ -87,8 +85,6 @@ def run(args) -> dict:
 
 
 def table(out: dict) -> str:
-    from olaf.eval.report import format_table
-
     rows = []
     for k, name in (("baseline", "without impact reward"), ("impact", "with impact reward")):
         r = out[k]
@@ -113,7 +109,7 @@ def table(out: dict) -> str:
         ["reference", "", "", ref["reference_touchdown_speed_m_s"], "", "", "", "", ""]
         + [100 * ref["reference_peak_swing_height_m"], ""]
     )
-    text = format_table(
+    text = report.format_table(
         [
             "policy",
             "tracking (deg)",
@@ -138,8 +134,6 @@ def table(out: dict) -> str:
 
 
 def plot(out: dict, runs: dict, bins: int, path):
-    from olaf.eval import report
-
     plt = report.pyplot()
     fig, ax = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, constrained_layout=True)
     ref = runs["impact"]

@@ -18,14 +18,10 @@ import math
 import numpy as np
 
 from olaf.config import count, finite, non_negative, positive
+from olaf.eval import report
 from olaf.eval.common import Policy, Recorder, classify, command_vector, rollout
+from olaf.eval.paper import THERMAL_REWARD as PAPER
 
-PAPER = {
-    "baseline_reaches_100C_within_s": 40.0,
-    "T_max_C": 80.0,
-    "hour_final_minute_T_C": 77.3,
-    "hour_final_minute_tracking_rad": 0.14,
-}
 STOP_C = 100.0  # the paper stopped the baseline here to protect the actuator
 
 
@@ -124,8 +120,6 @@ def final_minute(series: dict, info: dict) -> dict:
 def run(args) -> dict:
     """Two policies: the comparison, then the long run of the thermal one; one policy trained
     with the reward: its long run alone (comparing settings or seeds of the thermal policy)."""
-    from olaf.eval import report
-
     pols = [Policy(p, args.overrides) for p in args.checkpoints]
     for p in pols:
         if p.kind != "stand":
@@ -192,8 +186,6 @@ def _t(x) -> str:
 
 
 def table(out: dict) -> str:
-    from olaf.eval.report import format_table
-
     if "baseline" not in out:  # one policy: its long run alone
         return long_table(out)
     rows = []
@@ -214,7 +206,7 @@ def table(out: dict) -> str:
             ]
         )
     pitch = out["protocol"]["neck_pitch_rad"]
-    text = format_table(
+    text = report.format_table(
         [
             "policy",
             "s",
@@ -238,10 +230,8 @@ def table(out: dict) -> str:
 
 def long_table(out: dict) -> str:
     """The long run's final minute beside the paper's hour."""
-    from olaf.eval.report import format_table
-
     r = out["long"]
-    return format_table(
+    return report.format_table(
         [
             "run",
             "minutes",
@@ -282,8 +272,6 @@ def long_table(out: dict) -> str:
 
 
 def plot(out: dict, series: dict, path):
-    from olaf.eval import report
-
     plt = report.pyplot()
     compared = [k for k in ("baseline", "thermal") if k in series]
     rows = (3 if compared else 0) + (1 if "long" in series else 0)

@@ -28,13 +28,20 @@ level is the hottest a policy that optimises its reward should settle at.
 
 from __future__ import annotations
 
+import argparse
+import inspect
 import math
 from dataclasses import asdict
 
+import mujoco
 import numpy as np
 
 from olaf.config import finite
+from olaf.eval import paper, report
 from olaf.eval.thermal_fit import ThermalParams
+from olaf.robot import load_robot
+from olaf.tasks import load_task
+from olaf.terms.rewards import neck_temperature
 
 DEFAULT_DISCOUNTS = (0.98, 0.99, 0.995, 0.998, 0.999, 1.0)
 
@@ -64,8 +71,6 @@ def holding_torque(robot, offsets: np.ndarray, pitch: float, key: str = "look_up
     Statics of the MuJoCo model (qfrc_bias at zero velocity) in the ``key`` keyframe's stance.
     Positive offsets lower the head from looking up, towards where it needs less torque.
     """
-    import mujoco
-
     m = robot.model
     d = mujoco.MjData(m)
     qa = robot.qpos_ids(["neck_pitch"])[0]
@@ -120,10 +125,6 @@ def predicted_level(model: dict, kappa: float) -> dict:
 
 def build_model(cfg, robot, pitch: float, max_offset: float = 0.7, step: float = 1e-3) -> dict:
     """What the trade needs from a task config and the robot."""
-    import inspect
-
-    from olaf.terms.rewards import neck_temperature
-
     rewards = cfg.rewards
     term = rewards["neck_temperature"]
     # The term's own defaults where the task does not set them.
@@ -168,8 +169,6 @@ def tradeoff(model: dict, discounts) -> list[dict]:
 
 def discount_list(text: str) -> list[float]:
     """``--discounts 0.99,0.995``: each in (0, 1]."""
-    import argparse
-
     try:
         out = [float(g) for g in text.split(",") if g.strip()]
         for g in out:
@@ -193,8 +192,6 @@ def add_arguments(p) -> None:
 
 
 def table(result: dict) -> str:
-    from olaf.eval.report import format_table
-
     m = result["model"]
     rows = [
         [
@@ -223,13 +220,10 @@ def table(result: dict) -> str:
         f"{m['pitch']:g} rad holds {m['tau_at_pitch']:.2f} N m "
         f"(steady {result['level_no_reward_C']:.1f} C)"
     )
-    return format_table(head, rows, title)
+    return report.format_table(head, rows, title)
 
 
 def plot(result: dict, path):
-    from olaf.eval import report
-    from olaf.eval.thermal_reward import PAPER
-
     plt = report.pyplot()
     m = result["model"]
     rows = [r for r in result["rows"] if r["discount"] is not None]
@@ -240,8 +234,8 @@ def plot(result: dict, path):
     ax.axhline(myopic, color="tab:red", ls=":", label=f"myopic ({myopic:.1f} C)")
     ax.axhline(m["T_max"], color="k", ls="--", lw=1, label=f"T_max {m['T_max']:g} C")
     ax.axhspan(m["clip"][1], max(myopic, m["clip"][1]) + 3, color="0.9", label="above the clip")
-    paper = PAPER["hour_final_minute_T_C"]
-    ax.axhline(paper, color="tab:green", lw=1, label=f"paper, 1 h: {paper:g} C")
+    hour = paper.THERMAL_REWARD["hour_final_minute_T_C"]
+    ax.axhline(hour, color="tab:green", lw=1, label=f"paper, 1 h: {hour:g} C")
     for r, x in zip(rows, h, strict=True):
         label = "steady" if r["discount"] == 1.0 else f"{r['discount']:g}"
         ax.annotate(label, (x, r["level_C"]), textcoords="offset points", xytext=(4, 6))
@@ -259,10 +253,6 @@ def plot(result: dict, path):
 
 def run(args) -> dict:
     """``python -m olaf.eval thermal-tradeoff [--task T] [--discounts ...] [key=value ...]``."""
-    from olaf.eval import report
-    from olaf.robot import load_robot
-    from olaf.tasks import load_task
-
     cfg = load_task(args.task, args.overrides)
     if "neck_temperature" not in cfg.rewards or "neck_joint_position" not in cfg.rewards:
         raise ValueError(f"task {args.task!r} lacks neck_temperature or neck_joint_position")

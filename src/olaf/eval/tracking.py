@@ -17,11 +17,11 @@ import numpy as np
 import torch
 
 from olaf.config import count, finite, non_negative, positive
-from olaf.eval import metrics
+from olaf.eval import metrics, report
 from olaf.eval.common import Policy, Recorder, rollout
-from olaf.managers.command import VELOCITY
+from olaf.eval.paper import TRACKING as PAPER
+from olaf.managers.command import VELOCITY, sweep_command
 
-PAPER = {"stand": (3.87, 2.40), "walk": (4.02, 2.01)}  # deg, mean +- std, hardware
 SPEED_FLOOR_M_S = 0.1  # issue: walking torso velocity within 0.1 m/s of the command on average
 
 
@@ -37,8 +37,6 @@ def evaluate(policy: Policy, args) -> dict:
     )
     command = None
     if args.commands == "sweep":
-        from olaf.managers.command import sweep_command
-
         lo, hi = env.commands.low, env.commands.high
         command = lambda t: sweep_command(lo, hi, t, args.sweep_seconds)  # noqa: E731
     rec = Recorder()
@@ -148,8 +146,6 @@ def evaluate_pushes(policy: Policy, args) -> dict:
 
 
 def run(args) -> dict:
-    from olaf.eval import report
-
     policies = [Policy(p, args.overrides) for p in args.checkpoints]
     results = [evaluate(p, args) for p in policies]
     out = {"experiment": "tracking", "paper_deg": PAPER, "runs": results}
@@ -167,8 +163,6 @@ def run(args) -> dict:
 
 
 def table(out: dict) -> str:
-    from olaf.eval.report import format_table
-
     rows = []
     for r in out["runs"]:
         t, kind = r["tracking"], r["kind"]
@@ -191,7 +185,7 @@ def table(out: dict) -> str:
                 _floors(r),
             ]
         )
-    return format_table(
+    return report.format_table(
         [
             "policy",
             "kind",
@@ -234,8 +228,6 @@ def _floors(r: dict) -> str:
 
 
 def plot(out: dict, path):
-    from olaf.eval import report
-
     plt = report.pyplot()
     runs = out["runs"]
     fig, axes = plt.subplots(

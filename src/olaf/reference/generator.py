@@ -13,7 +13,8 @@ from dataclasses import dataclass, fields
 import torch
 
 from olaf.reference import path_frame as pf
-from olaf.reference.library import STAND_FIELDS, WALK_FIELDS, ReferenceLibrary, load_library
+from olaf.reference.cache import load_library
+from olaf.reference.library import STAND_FIELDS, WALK_FIELDS, ReferenceLibrary
 from olaf.reference.params import ReferenceParams
 from olaf.rotations import quat_conj, quat_mul, quat_normalize
 

@@ -5,14 +5,17 @@
 - ``animation``: the Animation Engine (background loops, triggered clips, joystick stage) and
   the clip file format; ``joystick``: the operator interface and scripted shows.
 - ``switching``: standing <-> walking through the path frame without a jump in the targets.
-- ``show``: the show functions' linkages, functional -> actuator maps, PD, jaw feedforward.
+- ``show``: the show functions' servo loops (PD in actuator space, jaw feedforward); their
+  ``linkages``, ``mechanisms`` (actuator state, Jacobian), ``show_maps`` (functional ->
+  actuator fits), ``costume`` (its torque on the jaw, the feedforward), ``jaw_bench`` (the
+  bench and the jaw study) and ``show_report`` (``python -m olaf.runtime.show_report``).
 - ``policy``: loading exported policies (ONNX, TorchScript) and the PD-on-reference stand-in.
 - ``observation``: the policy observation from C MuJoCo by the training code itself.
 
 ``python -m olaf.runtime [POLICY ...] [--show NAME] [--rerun OUT.rrd]`` runs a show.
 """
 
-# Lazy: ``python -m olaf.runtime.show`` must not find its module imported by the package.
+# Lazy: ``python -m olaf.runtime.show_report`` must not find its module imported by the package.
 _EXPORTS = {
     "AnimationEngine": "animation",
     "Clip": "animation",

@@ -16,9 +16,14 @@ import importlib.util
 import sys
 from pathlib import Path
 
-from olaf.config import ArgumentParser, positive
+from olaf.config import ArgumentParser, ConfigError, positive
+from olaf.paths import POLICY_DIR
 from olaf.runtime.joystick import KEY_HELP, IdleSource, KeyboardSource, ShowScript, TerminalKeys
+from olaf.runtime.loop import Runtime, RuntimeOptions
 from olaf.runtime.policy import Policy, PolicyError
+from olaf.runtime.records import walked_distance
+from olaf.runtime.rerun_log import write_rerun
+from olaf.viz import recording_path
 
 
 def _policy_files(paths: list[str]) -> list[Path]:
@@ -38,8 +43,6 @@ def _policy_files(paths: list[str]) -> list[Path]:
 
 def _shipped_onnx() -> list[Path]:
     """policies/olaf_stand.onnx and policies/olaf_walk.onnx, those that exist."""
-    from olaf.paths import POLICY_DIR
-
     return [p for p in (POLICY_DIR / f"olaf_{k}.onnx" for k in ("stand", "walk")) if p.exists()]
 
 
@@ -60,8 +63,6 @@ def main(argv=None) -> int:
     ap.add_argument("--no-costume", action="store_true", help="no costume torque on the jaw")
     ap.add_argument("--no-feedforward", action="store_true", help="jaw PD without tau_ff")
     args = ap.parse_args(argv)
-
-    from olaf.runtime.loop import Runtime, RuntimeOptions, walked_distance
 
     try:
         policies = {}
@@ -128,10 +129,6 @@ def main(argv=None) -> int:
         f"{'FELL' if s.fell else 'no fall'}{'; harness on' if args.harness else ''}"
     )
     if args.rerun or args.spawn:
-        from olaf.config import ConfigError
-        from olaf.runtime.rerun_log import write_rerun
-        from olaf.viz import recording_path
-
         # with --spawn alone the recording still goes to a file: a viewer may not open
         try:
             out = recording_path(args.rerun, Path("runs/runtime") / f"{source.name}.rrd", "--rerun")

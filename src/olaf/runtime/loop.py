@@ -20,7 +20,7 @@ targets, the mode, and events (clip starts and ends, audio triggers, switches, a
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -31,7 +31,6 @@ from olaf.config import from_dict
 from olaf.managers.command import COMMAND_NAMES
 from olaf.reference import build_generator
 from olaf.robot import load_robot
-from olaf.runtime import show as sf
 from olaf.runtime.animation import (
     CHANNEL_INDEX,
     AnimationEngine,
@@ -40,9 +39,14 @@ from olaf.runtime.animation import (
     load_library,
     show_targets_from_pose,
 )
+from olaf.runtime.costume import CostumeModel, JawFeedforward, fit_jaw_feedforward
+from olaf.runtime.jaw_bench import measure_jaw_holding_torque
 from olaf.runtime.joystick import IdleSource
 from olaf.runtime.observation import MujocoEnvView, check_layout, check_term_scales
 from olaf.runtime.policy import Policy, PolicyError, ReferenceStandIn
+from olaf.runtime.records import RunSummary, TickLog, TickOutput
+from olaf.runtime.show import ServoGains, ShowController, with_show_motors
+from olaf.runtime.show_maps import fit_show_maps, region_from_robot
 from olaf.runtime.switching import (
     POSTURE_SLICE,
     VELOCITY_SLICE,
@@ -83,86 +87,6 @@ class RuntimeOptions:
     harness_drot: float = 6.0  # N m s/rad
 
 
-@dataclass
-class TickLog:
-    """Arrays over ticks (T, ...) and the event list, filled by Runtime.run."""
-
-    time: list = field(default_factory=list)
-    mode: list = field(default_factory=list)  # "stand" | "walk" of the active policy
-    phase: list = field(default_factory=list)
-    command: list = field(default_factory=list)  # g_t of the active policy
-    pose: list = field(default_factory=list)  # the engine's pose over CHANNELS (before limits)
-    show_targets: list = field(default_factory=list)  # functional (SHOW_JOINTS)
-    show_actuator_targets: list = field(default_factory=list)
-    show_q: list = field(default_factory=list)  # measured functional joint positions
-    pd_targets: list = field(default_factory=list)  # backbone (15)
-    reference_q: list = field(default_factory=list)  # backbone reference joint positions
-    q: list = field(default_factory=list)  # backbone joint positions
-    torso_pos: list = field(default_factory=list)
-    torso_up: list = field(default_factory=list)  # z component of the torso's z axis
-    path_frame: list = field(default_factory=list)
-    temperature: list = field(default_factory=list)
-    foot_vz: list = field(default_factory=list)  # vertical speed of the left and right sole, m/s
-    xpos: list = field(default_factory=list)
-    xquat: list = field(default_factory=list)
-    events: list[EngineEvent] = field(default_factory=list)
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """Every series as an array, plus the upper jaw's opening (4-bar FK of the jaw)."""
-        out = {k: np.array(v) for k, v in vars(self).items() if k != "events"}
-        if len(self.show_q):
-            out["upper_jaw"] = sf.upper_jaw_angle(out["show_q"][:, sf.JAW])
-        return out
-
-
-@dataclass
-class TickOutput:
-    """What one tick produces (paper: control input, show-function signals, audio triggers)."""
-
-    time: float
-    mode: str  # the active policy
-    command: np.ndarray  # g_t of the active policy (COMMAND_NAMES[mode] order)
-    show_targets: np.ndarray  # functional (SHOW_JOINTS order), rad
-    show_actuator_targets: np.ndarray  # servo space, rad
-    pd_targets: np.ndarray  # backbone (15), rad
-    events: list[EngineEvent]
-
-
-@dataclass
-class RunSummary:
-    sim_seconds: float
-    wall_seconds: float
-    ticks: int
-    fell: bool
-    switches: list[tuple[float, str]]
-    events: list[EngineEvent]
-
-    @property
-    def real_time_factor(self) -> float:
-        return self.sim_seconds / max(self.wall_seconds, 1e-9)
-
-
-def walked_distance(log: TickLog, window_s: float = 1.0) -> tuple[float, float]:
-    """(commanded, travelled) path length in metres while walking: the commanded path speed
-    |(vx, vy)| integrated over the walking ticks, and the torso's travel summed over windows of
-    ``window_s`` (long enough that the waddle's sideways sway, a few centimetres, averages out).
-    A show's walk follows its path when the two agree."""
-    A = log.arrays()
-    if not len(A.get("time", [])):
-        return 0.0, 0.0
-    t, walking = A["time"], A["mode"] == "walk"
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
-    names = COMMAND_NAMES["walk"]
-    vx, vy = (A["command"][:, names.index(k)] for k in ("vx", "vy"))
-    commanded = float(np.sum(np.hypot(vx, vy)[walking]) * dt)
-    step = max(1, int(round(window_s / dt))) if dt > 0 else 1
-    travelled, xy = 0.0, A["torso_pos"][:, :2]
-    for i in range(0, len(t) - step, step):
-        if walking[i : i + step].all():
-            travelled += float(np.linalg.norm(xy[i + step] - xy[i]))
-    return commanded, travelled
-
-
 def _torso_up(data: mujoco.MjData, torso: int) -> float:
     return float(data.xmat[torso][8])
 
@@ -178,11 +102,11 @@ class Runtime:
         robot=None,
         library: dict | None = None,
         options: RuntimeOptions | None = None,
-        jaw_feedforward: sf.JawFeedforward | None = None,
+        jaw_feedforward: JawFeedforward | None = None,
     ):
         self.options = opt = options or RuntimeOptions()
         self.robot = robot = robot or load_robot()
-        self.model = sf.with_show_motors(robot)
+        self.model = with_show_motors(robot)
         self.data = mujoco.MjData(self.model)
         self.source = source or IdleSource()
         self.tasks = {k: load_task(t) for k, t in TASKS.items()}
@@ -227,14 +151,14 @@ class Runtime:
             neutral=self.neutral,
             background=list(getattr(self.source, "background", [])),
         )
-        maps = sf.fit_show_maps(sf.region_from_robot(robot))
-        costume = sf.CostumeModel() if opt.costume else None
+        maps = fit_show_maps(region_from_robot(robot))
+        costume = CostumeModel() if opt.costume else None
         if opt.jaw_feedforward and jaw_feedforward is None:
-            jaw_feedforward = calibrate_jaw(robot, costume or sf.CostumeModel())
-        self.show = sf.ShowController(
+            jaw_feedforward = calibrate_jaw(robot, costume or CostumeModel())
+        self.show = ShowController(
             self.model,
             maps,
-            sf.ServoGains.from_robot(robot),
+            ServoGains.from_robot(robot),
             feedforward=jaw_feedforward if opt.jaw_feedforward else None,
             costume=costume,
             decimation=self.actuators.pipeline.decimation,
@@ -512,13 +436,13 @@ class Runtime:
 _JAW_CACHE: dict = {}
 
 
-def calibrate_jaw(robot, costume: sf.CostumeModel) -> sf.JawFeedforward:
+def calibrate_jaw(robot, costume: CostumeModel) -> JawFeedforward:
     """The jaw feedforward from holding torques measured on the bench (cached per process)."""
     key = (robot.content_hash(), costume)
     if key not in _JAW_CACHE:
         angles = np.linspace(0.01, 0.59, 15)  # the jaw's range, clear of its hard stops
-        q, tau = sf.measure_jaw_holding_torque(robot, costume, angles)
-        _JAW_CACHE[key] = sf.fit_jaw_feedforward(q, tau)[0]
+        q, tau = measure_jaw_holding_torque(robot, costume, angles)
+        _JAW_CACHE[key] = fit_jaw_feedforward(q, tau)[0]
     return _JAW_CACHE[key]
 
 

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from olaf.env import ActionHistory, JointIndex, OlafEnv
+from olaf.managers.command import COMMAND_NAMES
 from olaf.managers.observation import ObservationManager
 from olaf.terrain import Terrain
 
@@ -166,8 +167,6 @@ class MujocoEnvView:
 
 
 def _command_names(task_cfg) -> tuple[str, ...]:
-    from olaf.managers.command import COMMAND_NAMES
-
     return COMMAND_NAMES[task_cfg.kind]
 
 

@@ -21,6 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from olaf.managers.command import COMMAND_NAMES
+from olaf.tasks import load_task
+
 METADATA_FILE = "metadata.json"  # the name olaf.rl.export stores the metadata under
 
 
@@ -58,8 +61,6 @@ class PolicyMetadata:
             for t in meta["observation_terms"]
         ]
         kind = meta.get("kind") or _kind_of_task(meta["task"], meta.get("command_names"))
-        from olaf.managers.command import COMMAND_NAMES
-
         return cls(
             task=meta["task"],
             kind=kind,
@@ -88,8 +89,6 @@ class PolicyMetadata:
 
 
 def _kind_of_task(task: str, command_names) -> str:
-    from olaf.managers.command import COMMAND_NAMES
-
     if command_names is not None:
         for kind, names in COMMAND_NAMES.items():
             if tuple(command_names) == names:
@@ -237,14 +236,10 @@ class ReferenceStandIn(Policy):
     @classmethod
     def for_task(cls, task: str, robot, observation_terms) -> ReferenceStandIn:
         """Metadata from the task config, as the export would write it."""
-        from olaf.tasks import load_task
-
         cfg = load_task(task)
         names = tuple(robot.groups["backbone"])
         neck = set(robot.groups["neck"])
         scale = [cfg.actions.scale_neck if n in neck else cfg.actions.scale_legs for n in names]
-        from olaf.managers.command import COMMAND_NAMES
-
         meta = PolicyMetadata(
             task=task,
             kind=cfg.kind,

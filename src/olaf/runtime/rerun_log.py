@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from olaf.managers.command import COMMAND_NAMES
-from olaf.runtime.show import SHOW_JOINTS
+from olaf.runtime.mechanisms import SHOW_JOINTS
 from olaf.tasks import ThermalCfg
+from olaf.viz import RerunLog
 
 T_MAX = ThermalCfg.T_max
 
@@ -39,8 +40,6 @@ def write_rerun(runtime, path: str | Path | None = None, spawn: bool = False) ->
     """Send a finished run (``runtime.log``) to an .rrd file and/or a spawned viewer; returns why
     the viewer did not get it, if it did not (``RerunLog.viewer_problem``)."""
     import rerun as rr
-
-    from olaf.viz import RerunLog
 
     log = RerunLog(runtime.model, path=path, spawn=spawn, app_id="olaf_runtime")
     rec = log.rec

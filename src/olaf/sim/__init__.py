@@ -1,15 +1,11 @@
 """Batched MuJoCo-Warp simulation of Olaf with the actuator pipeline in the substep loop."""
 
 import olaf.warp_log  # noqa: F401  (Warp quiet before any kernel module loads)
+from olaf.sim.buffers import SimulationOverflowError  # noqa: E402
 from olaf.sim.fields import DEFAULT_RANDOMIZED, MODEL_FIELDS  # noqa: E402
 from olaf.sim.graph_check import check_graph  # noqa: E402
-from olaf.sim.simulator import (  # noqa: E402
-    SimulationOverflowError,
-    Simulator,
-    SimViews,
-    StepAccumulators,
-    default_device,
-)
+from olaf.sim.simulator import Simulator, default_device  # noqa: E402
+from olaf.sim.views import SimViews, StepAccumulators  # noqa: E402
 
 __all__ = [
     "DEFAULT_RANDOMIZED",

@@ -33,6 +33,28 @@ class SimulatorBase:
     _ids_cache: dict[tuple[int, ...], torch.Tensor]
     _field_defaults: dict[str, torch.Tensor]
 
+    def _init_common(
+        self,
+        robot,
+        num_worlds: int,
+        decimation: int,
+        qvel_limit: float,
+        check_every: int,
+        randomized_fields,
+    ) -> None:
+        """What every backend sets up alike: the robot, the worlds, the two time steps, the
+        divergence limit, the check schedule and which MuJoCo fields are per world."""
+        self.robot = robot
+        self.num_worlds = int(num_worlds)
+        self.decimation = int(decimation)
+        self.physics_dt = float(robot.model.opt.timestep)
+        self.dt = self.physics_dt * self.decimation
+        self.qvel_limit = float(qvel_limit)
+        self.check_every = int(check_every)  # policy steps between automatic overflow checks
+        self._host_steps = 0
+        self._ids_cache = {}
+        self.randomized_fields = tuple(randomized_fields)
+
     # -----------------------------------------------------------------------------------------
     # Selections and index tensors.
 
@@ -132,3 +154,13 @@ class SimulatorBase:
         self, name: str, worlds, values, element_ids=None, update_constants: bool = True
     ) -> None:
         raise NotImplementedError
+
+    def _assign_field(self, name: str, sel: torch.Tensor, values, element_ids) -> torch.Tensor:
+        """The write every backend's ``set_field`` starts with: absolute ``values`` into field
+        ``name`` at the selection (and elements). Returns the field's view."""
+        view = self._field_view(name)
+        values = torch.as_tensor(values, dtype=view.dtype, device=self.torch_device)
+        el = None if element_ids is None else self._device_ids(element_ids)
+        with torch.no_grad():
+            W.assign(view, sel, values, cols=el)
+        return view

@@ -31,6 +31,10 @@ MODEL_FIELDS: dict[str, tuple[SetConstGroup, tuple[str, ...]]] = {
     "dof_frictionloss": (SetConstGroup.NONE, ()),
 }
 
+# Inertial fields: a change needs mj_setConst (subtree masses, inverse weights) for that world
+# (C MuJoCo; MuJoCo-Warp's set_const reruns the groups above).
+INERTIAL_FIELDS = frozenset(name for name, (groups, _) in MODEL_FIELDS.items() if int(groups))
+
 # What the simulator batches unless told otherwise: the list (friction, mass, centre of
 # mass, damping, armature) plus static friction. Actuator gains and limits are not MuJoCo fields
 # here: they live in the actuator pipeline's own per-world arrays (olaf.actuators.PARAM_NAMES).

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import copy
 import os
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -30,22 +29,17 @@ from olaf import worlds as W
 from olaf.actuators import DECIMATION, LOWPASS_CUTOFF_HZ, PARAM_NAMES, pipeline_params
 from olaf.sim import native
 from olaf.sim.base import SimulatorBase, set_solver_limits
-from olaf.sim.fields import DEFAULT_RANDOMIZED, MODEL_FIELDS, check_randomizable
-from olaf.sim.simulator import SimulationOverflowError
-
-_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
-_CONTROL = (
-    mujoco.mjtState.mjSTATE_CTRL
-    | mujoco.mjtState.mjSTATE_QFRC_APPLIED
-    | mujoco.mjtState.mjSTATE_XFRC_APPLIED
+from olaf.sim.buffers import raise_on_arena_overflow
+from olaf.sim.fields import DEFAULT_RANDOMIZED, INERTIAL_FIELDS, check_randomizable
+from olaf.sim.native_state import (
+    CONTROL,
+    STATE,
+    sole_vz,
+    state_columns,
+    unhealthy,
+    write_kinematics,
 )
-# Inertial fields: a change needs mj_setConst (subtree masses, inverse weights) for that world.
-_INERTIAL = {name for name, (groups, _) in MODEL_FIELDS.items() if int(groups)}
-# C MuJoCo's own buffer warnings: the arena ran out (results are wrong, as an overflow in Warp).
-_ARENA_WARNINGS = {
-    mujoco.mjtWarning.mjWARN_CONTACTFULL: "contacts",
-    mujoco.mjtWarning.mjWARN_CNSTRFULL: "constraint rows",
-}
+from olaf.sim.views import native_accumulators, native_views, show_actuator_slice
 
 
 def available_threads() -> int:
@@ -54,48 +48,6 @@ def available_threads() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
-
-
-@dataclass
-class NativeViews:
-    """Torch (CPU, float32) copies of the state after the last step or reset (MuJoCo conventions,
-    as ``olaf.sim.SimViews``)."""
-
-    qpos: torch.Tensor  # (nworld, nq)
-    qvel: torch.Tensor  # (nworld, nv)
-    act: torch.Tensor  # (nworld, na): the backbone's low-pass state
-    ctrl: torch.Tensor  # (nworld, nu): backbone = last applied torque, show = servo targets
-    show_targets: torch.Tensor  # (nworld, 10) view into ctrl (written: the servo targets)
-    xpos: torch.Tensor  # (nworld, nbody, 3)
-    xquat: torch.Tensor  # (nworld, nbody, 4) w, x, y, z
-    site_xpos: torch.Tensor  # (nworld, nsite, 3)
-    subtree_com: torch.Tensor  # (nworld, nbody, 3)
-    cvel: torch.Tensor  # (nworld, nbody, 6): [omega; v] at subtree_com of the root, world axes
-    xfrc_applied: torch.Tensor  # (nworld, nbody, 6), written: held until changed
-    qfrc_applied: torch.Tensor  # (nworld, nv), written
-    time: torch.Tensor  # (nworld,)
-    q_target: torch.Tensor  # (nworld, 15) the new policy targets (write with set_targets)
-    q_target_prev: torch.Tensor
-    filtered_target: torch.Tensor  # (nworld, 15) the low-pass output
-    temperature: torch.Tensor  # (nworld, 15) degC, written by the thermal events
-    diverged: torch.Tensor  # (nworld,) bool, sticky until reset
-    diverged_step: torch.Tensor
-    step_count: torch.Tensor  # (1,)
-
-
-@dataclass
-class NativeAccumulators:
-    """What the last policy step gathered over its substeps (as ``olaf.sim.StepAccumulators``)."""
-
-    foot_dvz_sq: torch.Tensor
-    foot_dvz_sq_clipped: torch.Tensor
-    foot_vz: torch.Tensor
-    foot_contact: torch.Tensor
-    foot_foot_contact: torch.Tensor
-    termination_contact: torch.Tensor
-    torque: torch.Tensor
-    torque_sq_mean: torch.Tensor
-    temperature_rate: torch.Tensor
 
 
 class MujocoSimulator(SimulatorBase):
@@ -125,25 +77,17 @@ class MujocoSimulator(SimulatorBase):
         solver_iterations: int | None = None,
         solver_ls_iterations: int | None = None,
     ):
-        n = self.num_worlds = int(num_worlds)
-        if n < 1:
+        if int(num_worlds) < 1:
             raise ValueError(f"num_worlds={num_worlds}: expected at least 1")
-        self.robot = robot
+        self._init_common(robot, num_worlds, decimation, qvel_limit, check_every, randomized_fields)
+        n = self.num_worlds
         self.device = wp.get_device("cpu")
         self.torch_device = torch.device("cpu")
-        self.decimation = int(decimation)
-        self.physics_dt = float(robot.model.opt.timestep)
-        self.dt = self.physics_dt * self.decimation
-        self.qvel_limit = float(qvel_limit)
-        self.check_every = int(check_every)
         self.threads = available_threads() if threads is None else int(threads)
         if self.threads < 1:
             raise ValueError(f"threads={threads}: expected at least 1")
-        self._host_steps = 0
         self.derated_reruns = 0  # worlds run again substep by substep (derating bound)
-        self._ids_cache = {}
         self.graph = None  # the interface's "no recorded step"
-        self.randomized_fields = tuple(randomized_fields)
         check_randomizable(self.randomized_fields)
 
         params = pipeline_params(robot)
@@ -158,21 +102,16 @@ class MujocoSimulator(SimulatorBase):
         d0 = mujoco.MjData(m)
         mujoco.mj_resetDataKeyframe(m, d0, m.key(init_key).id)
         self.init_qpos = d0.qpos.copy()
-        self._nstate = mujoco.mj_stateSize(m, _STATE)
-        self._ncontrol = mujoco.mj_stateSize(m, _CONTROL)
-        # full-physics state = [time, qpos, qvel, act, ...]; control = [ctrl, qfrc, xfrc]
-        self._qpos_cols = slice(1, 1 + m.nq)
-        self._qvel_cols = slice(1 + m.nq, 1 + m.nq + m.nv)
-        self._act_cols = slice(1 + m.nq + m.nv, 1 + m.nq + m.nv + m.na)
-        self._check_state_layout()
+        self._nstate = mujoco.mj_stateSize(m, STATE)
+        self._ncontrol = mujoco.mj_stateSize(m, CONTROL)
+        self._qpos_cols, self._qvel_cols, self._act_cols = state_columns(m)
 
         bb = self.layout.backbone_actuators
         self._bb_ctrl = bb
         self._bb_qpos = robot.qpos_ids("backbone")
         self._bb_dof = robot.dof_ids("backbone")
         self._show_qpos = robot.qpos_ids("show")
-        show = robot.actuator_ids("show")
-        self.show_actuator_slice = slice(int(show[0]), int(show[-1]) + 1)
+        self.show_actuator_slice = show_actuator_slice(robot)
         self._foot_body = robot.foot_body_ids.astype(np.int64)
         self._foot_site = robot.foot_site_ids.astype(np.int64)
         self._foot_root = m.body_rootid[self._foot_body].astype(np.int64)
@@ -189,22 +128,6 @@ class MujocoSimulator(SimulatorBase):
 
     # -----------------------------------------------------------------------------------------
     # Construction helpers.
-
-    def _check_state_layout(self) -> None:
-        m = self.mj_model
-        probe = mujoco.MjData(m)
-        probe.qpos[:] = np.arange(m.nq) + 1.0
-        probe.qvel[:] = -(np.arange(m.nv) + 1.0)
-        probe.act[:] = np.arange(m.na) + 0.5
-        s = np.empty(self._nstate)
-        mujoco.mj_getState(m, probe, s, _STATE)
-        ok = (
-            np.array_equal(s[self._qpos_cols], probe.qpos)
-            and np.array_equal(s[self._qvel_cols], probe.qvel)
-            and np.array_equal(s[self._act_cols], probe.act)
-        )
-        if not ok:
-            raise RuntimeError("MuJoCo's full-physics state layout is not [time, qpos, qvel, act]")
 
     def _alloc_pipeline(self, params: dict[str, np.ndarray]) -> None:
         n, na = self.num_worlds, len(self._bb_ctrl)
@@ -226,49 +149,13 @@ class MujocoSimulator(SimulatorBase):
         self._violated = wp.zeros(n, dtype=int, device="cpu")
 
     def _alloc_views(self) -> None:
-        m, n = self.mj_model, self.num_worlds
-
-        def z(*shape, dtype=torch.float32):
-            return torch.zeros(n, *shape, dtype=dtype)
-
-        ctrl = z(m.nu)
-        act = z(m.na)
-        filt = self.layout.backbone_act
-        contiguous = len(filt) and np.array_equal(filt, np.arange(filt[0], filt[0] + len(filt)))
-        self.views = NativeViews(
-            qpos=z(m.nq),
-            qvel=z(m.nv),
-            act=act,
-            ctrl=ctrl,
-            show_targets=ctrl[:, self.show_actuator_slice],
-            xpos=z(m.nbody, 3),
-            xquat=z(m.nbody, 4),
-            site_xpos=z(m.nsite, 3),
-            subtree_com=z(m.nbody, 3),
-            cvel=z(m.nbody, 6),
-            xfrc_applied=z(m.nbody, 6),
-            qfrc_applied=z(m.nv),
-            time=z(),
-            q_target=z(len(self._bb_ctrl)),
-            q_target_prev=z(len(self._bb_ctrl)),
-            filtered_target=act[:, filt[0] : filt[-1] + 1] if contiguous else z(len(filt)),
-            temperature=wp.to_torch(self._temperature),
-            diverged=z(dtype=torch.bool),
-            diverged_step=torch.full((n,), -1, dtype=torch.int32),
-            step_count=torch.zeros(1, dtype=torch.int32),
+        t, n = wp.to_torch, self.num_worlds
+        filt, show = self.layout.backbone_act, self.show_actuator_slice
+        self.views = native_views(
+            self.mj_model, n, show, filt, len(self._bb_ctrl), t(self._temperature)
         )
-        if not contiguous and len(filt):
-            raise RuntimeError("the backbone's filter states must be contiguous in act")
-        self.accum = NativeAccumulators(
-            foot_dvz_sq=z(2),
-            foot_dvz_sq_clipped=z(2),
-            foot_vz=z(2),
-            foot_contact=z(2, dtype=torch.bool),
-            foot_foot_contact=z(dtype=torch.bool),
-            termination_contact=z(dtype=torch.bool),
-            torque=wp.to_torch(self._torque),
-            torque_sq_mean=wp.to_torch(self._torque_sq_mean),
-            temperature_rate=wp.to_torch(self._temperature_rate),
+        self.accum = native_accumulators(
+            n, t(self._torque), t(self._torque_sq_mean), t(self._temperature_rate)
         )
 
     def _alloc_fields(self) -> None:
@@ -345,28 +232,17 @@ class MujocoSimulator(SimulatorBase):
 
         sensor = self._out_sensor
         a = self.accum
-        a.foot_contact.copy_(torch.from_numpy((sensor[:, :, lay.foot_ground] > 0).any(axis=1)))
-        a.foot_foot_contact.copy_(torch.from_numpy((sensor[:, :, lay.foot_foot] > 0).any(axis=1)))
-        a.termination_contact.copy_(
-            torch.from_numpy((sensor[:, :, lay.termination] > 0).any(axis=(1, 2)))
-        )
+        foot, feet, body = native.substep_contacts(sensor, lay)
+        a.foot_contact.copy_(torch.from_numpy(foot))
+        a.foot_foot_contact.copy_(torch.from_numpy(feet))
+        a.termination_contact.copy_(torch.from_numpy(body))
         self._refresh(slice(None))
-        # sole vertical speeds v(t_0) .. v(t_11) from the sensors, v(t_12) from the new state
-        vz = np.concatenate(
-            (sensor[:, :, lay.foot_vel][:, :, 2::3], a.foot_vz.numpy()[:, None, :]), axis=1
-        )
-        dv2 = np.diff(vz, axis=1) ** 2
-        a.foot_dvz_sq.copy_(torch.from_numpy(dv2.sum(axis=1)))
-        clipped = np.minimum(dv2, self.impact_dv_max**2)
-        a.foot_dvz_sq_clipped.copy_(torch.from_numpy(clipped.sum(axis=1)))
+        dv2, clipped = native.foot_dv_sums(sensor, lay, a.foot_vz.numpy(), self.impact_dv_max)
+        a.foot_dvz_sq.copy_(torch.from_numpy(dv2))
+        a.foot_dvz_sq_clipped.copy_(torch.from_numpy(clipped))
         v.ctrl[:, self._bb_ctrl] = a.torque
 
-        # health: not finite, too fast, or reset by MuJoCo itself (its bad-state guard restarts
-        # a world at time 0)
-        s = self._state
-        bad = ~np.isfinite(s).all(axis=1)
-        bad |= np.abs(s[:, self._qvel_cols]).max(axis=1) > self.qvel_limit
-        bad |= np.abs(s[:, 0] - t_expected) > 0.5 * self.physics_dt
+        bad = unhealthy(self._state, self._qvel_cols, self.qvel_limit, t_expected, self.physics_dt)
         new_bad = torch.from_numpy(bad) & ~v.diverged
         v.diverged_step[new_bad] = int(v.step_count[0])
         v.diverged |= new_bad
@@ -378,7 +254,7 @@ class MujocoSimulator(SimulatorBase):
             self._datas,
             state,
             control,
-            control_spec=int(_CONTROL),
+            control_spec=int(CONTROL),
             state=out_state,
             sensordata=out_sensor,
             nstep=control.shape[1],
@@ -406,7 +282,6 @@ class MujocoSimulator(SimulatorBase):
         upper = wp.zeros_like(qd)
         names = ("tau_max", "vel_derate", "vel_max")
         rows = {k: wp.array(self.params[k].numpy()[worlds]) for k in names}
-        ids = self._bb_ctrl
         for k in range(dec):
             qd.numpy()[:] = state[:, self._qvel_cols][:, self._bb_dof]
             wp.launch(
@@ -418,59 +293,29 @@ class MujocoSimulator(SimulatorBase):
             )
             lo, hi = lower.numpy(), upper.numpy()
             for j, model in enumerate(models):
-                model.actuator_forcerange[ids, 0] = lo[j]
-                model.actuator_forcerange[ids, 1] = hi[j]
+                native.write_forcerange(model, self.layout, lo[j], hi[j])
             self._rollout(models, state, control[:, k : k + 1], out_state, out_sensor)
             self._out_state[worlds, k] = out_state[:, 0]
             self._out_sensor[worlds, k] = out_sensor[:, 0]
             state = out_state[:, 0].copy()
         tau = self.params["tau_max"].numpy()[worlds]
         for j, model in enumerate(models):
-            model.actuator_forcerange[ids, 0] = -tau[j]
-            model.actuator_forcerange[ids, 1] = tau[j]
+            native.write_forcerange(model, self.layout, -tau[j], tau[j])
         self._record(worlds)
 
     def _refresh(self, rows) -> None:
         """Views of these worlds' state: qpos, qvel, act, time, and kinematics (positions, frames,
         subtree CoMs, body velocities), world by world; the sole speeds from cvel."""
-        v, s, d = self.views, self._state, self._kin
+        v, s = self.views, self._state
         worlds = np.arange(self.num_worlds)[rows]
         v.qpos.numpy()[worlds] = s[worlds][:, self._qpos_cols]
         v.qvel.numpy()[worlds] = s[worlds][:, self._qvel_cols]
         v.act.numpy()[worlds] = s[worlds][:, self._act_cols]
         v.time.numpy()[worlds] = s[worlds, 0]
-        xpos, xquat, site = v.xpos.numpy(), v.xquat.numpy(), v.site_xpos.numpy()
-        com, cvel = v.subtree_com.numpy(), v.cvel.numpy()
         qpos, qvel = s[:, self._qpos_cols], s[:, self._qvel_cols]
-        # MjData's arrays are views of its buffers: taken once, not per world
-        dq, dv, dx, dxq, ds, dc, dcv = (
-            d.qpos,
-            d.qvel,
-            d.xpos,
-            d.xquat,
-            d.site_xpos,
-            d.subtree_com,
-            d.cvel,
-        )
-        kinematics, com_pos, com_vel = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel
-        models = self._models
-        for w in worlds:
-            m = models[w]
-            dq[:] = qpos[w]
-            dv[:] = qvel[w]
-            kinematics(m, d)
-            com_pos(m, d)
-            com_vel(m, d)
-            xpos[w] = dx
-            xquat[w] = dxq
-            site[w] = ds
-            com[w] = dc
-            cvel[w] = dcv
-        # the sole's vertical speed from its body's cvel, as the Warp backend's foot_velocity
+        write_kinematics(self._models, self._kin, qpos, qvel, worlds, v)
         idx = torch.as_tensor(worlds)
-        c = v.cvel[idx][:, self._foot_body]
-        p = v.site_xpos[idx][:, self._foot_site] - v.subtree_com[idx][:, self._foot_root]
-        self.accum.foot_vz[idx] = (c[..., 3:] + torch.cross(c[..., :3], p, dim=-1))[..., 2]
+        self.accum.foot_vz[idx] = sole_vz(v, idx, self._foot_body, self._foot_site, self._foot_root)
 
     # -----------------------------------------------------------------------------------------
     # Reset.
@@ -569,12 +414,8 @@ class MujocoSimulator(SimulatorBase):
     ) -> None:
         """As ``olaf.sim.Simulator.set_field``; the changed worlds' MjModels follow at once
         (inertial fields' derived constants at ``update_constants``)."""
-        view = self._field_view(name)
         ids, sel = self._host_rows(worlds)
-        values = torch.as_tensor(values, dtype=view.dtype)
-        el = None if element_ids is None else self._device_ids(element_ids)
-        with torch.no_grad():
-            W.assign(view, sel, values, cols=el)
+        view = self._assign_field(name, sel, values, element_ids)
         if name in ("kp", "kd", "tau_max"):
             kp, kd, tau = (self.params[k].numpy() for k in ("kp", "kd", "tau_max"))
             for w in ids:
@@ -584,7 +425,7 @@ class MujocoSimulator(SimulatorBase):
             for w in ids:
                 value = rows[w] + self._damping_offset if name == "dof_damping" else rows[w]
                 getattr(self._models[w], name)[...] = value
-            if name in _INERTIAL:
+            if name in INERTIAL_FIELDS:
                 self._const_dirty[ids] = True
                 if update_constants:
                     self.update_constants((name,))
@@ -607,12 +448,7 @@ class MujocoSimulator(SimulatorBase):
         """Raise SimulationOverflowError if C MuJoCo ran out of its arena in any world (the
         model's ``<size memory>`` is too small); return the (nworld,) diverged mask."""
         if raise_on_overflow:
-            for warning, what in _ARENA_WARNINGS.items():
-                if any(d.warning[warning].number for d in self._datas):
-                    raise SimulationOverflowError(
-                        f"C MuJoCo ran out of arena memory for {what}: raise <size memory> "
-                        f"in {self.robot.xml_path.name}"
-                    )
+            raise_on_arena_overflow(self._datas, self.robot.xml_path.name)
         return self.views.diverged.clone()
 
     def _snapshot_tensors(self) -> list[torch.Tensor]:

@@ -42,6 +42,7 @@ import numpy as np
 import warp as wp
 
 from olaf.actuators import thermal_step, torque_speed_limit
+from olaf.robot import FEET, TERMINATION_BODIES
 
 # Relative slack of the derating check: the float32 clip against MuJoCo's float64 torque.
 _VIOLATION_RTOL = 1.0e-5
@@ -69,8 +70,6 @@ def native_spec(
     """The robot's MJCF (params applied) with the backbone as MuJoCo PD actuators, the show servos'
     kv on their joints, the Euler integrator and the recording sensors. ``gains``: the pipeline's
     per-actuator kp, kd, tau_max (backbone order). Returns the spec and the sensor names."""
-    from olaf.robot import FEET, TERMINATION_BODIES
-
     spec = robot.spec()
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     backbone = robot.groups["backbone"]
@@ -184,14 +183,47 @@ def write_gains(model: mujoco.MjModel, layout: NativeLayout, kp, kd, tau_max) ->
     model.actuator_gainprm[ids, 0] = kp
     model.actuator_biasprm[ids, 1] = -np.asarray(kp)
     model.actuator_biasprm[ids, 2] = -np.asarray(kd)
-    model.actuator_forcerange[ids, 0] = -np.asarray(tau_max)
-    model.actuator_forcerange[ids, 1] = tau_max
+    write_forcerange(model, layout, -np.asarray(tau_max), tau_max)
+
+
+def write_forcerange(model: mujoco.MjModel, layout: NativeLayout, lower, upper) -> None:
+    """One world's backbone torque bounds (arrays in backbone order): +-tau_max, or the derated
+    band where a substep is run again exactly."""
+    ids = layout.backbone_actuators
+    model.actuator_forcerange[ids, 0] = lower
+    model.actuator_forcerange[ids, 1] = upper
 
 
 def hold_controls(prev: np.ndarray, new: np.ndarray, decimation: int) -> np.ndarray:
     """(n, decimation, nact) first-order hold: substep k holds prev + (k + 1)/dec (new - prev)."""
     frac = (np.arange(1, decimation + 1, dtype=np.float64) / decimation)[None, :, None]
     return prev[:, None, :] + frac * (new - prev)[:, None, :]
+
+
+# ---------------------------------------------------------------------------------------------
+# What the recording sensors say about a policy step (``sensor``: (n, decimation, nsensordata)).
+
+
+def substep_contacts(
+    sensor: np.ndarray, layout: NativeLayout
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Contacts found at any substep: foot / ground (n, 2), foot / foot (n,) and a termination
+    body / ground (n,)."""
+    return (
+        (sensor[:, :, layout.foot_ground] > 0).any(axis=1),
+        (sensor[:, :, layout.foot_foot] > 0).any(axis=1),
+        (sensor[:, :, layout.termination] > 0).any(axis=(1, 2)),
+    )
+
+
+def foot_dv_sums(
+    sensor: np.ndarray, layout: NativeLayout, vz_end: np.ndarray, dv_max: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 2) per sole the sums over the substeps of dv_z^2 and of min(dv_z^2, dv_max^2)."""
+    # sole vertical speeds v(t_0) .. v(t_11) from the sensors, v(t_12) from the new state
+    vz = np.concatenate((sensor[:, :, layout.foot_vel][:, :, 2::3], vz_end[:, None, :]), axis=1)
+    dv2 = np.diff(vz, axis=1) ** 2
+    return dv2.sum(axis=1), np.minimum(dv2, dv_max**2).sum(axis=1)
 
 
 # ---------------------------------------------------------------------------------------------

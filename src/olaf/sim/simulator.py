@@ -20,15 +20,10 @@ exactly v(t_1) - v(t_0) ... v(t_12) - v(t_11), none lagging into the next step.
 
 from __future__ import annotations
 
-import contextlib
 import copy
-import gc
-from collections.abc import Callable
-from dataclasses import dataclass
 
 import mujoco
 import mujoco_warp as mjw
-import numpy as np
 import torch
 import warp as wp
 
@@ -41,107 +36,22 @@ from olaf.actuators import (
     ActuatorPipeline,
     pipeline_params,
 )
-from olaf.config import ConfigError
-from olaf.sim import kernels
+from olaf.sim.accumulators import AccumulatorArrays
 from olaf.sim.base import SimulatorBase, set_solver_limits
+from olaf.sim.buffers import (
+    WARN_OVERFLOW,
+    default_nconmax,
+    default_njmax,
+    raise_on_buffer_overflow,
+)
 from olaf.sim.fields import DEFAULT_RANDOMIZED, batch_sizes, set_const_groups
-
-# Overflow bits that mean "a buffer was too small": the results are wrong, so they raise.
-_BUFFER_OVERFLOWS = {
-    mjw.OverflowType.NEFC: "njmax (constraint rows per world)",
-    mjw.OverflowType.NJMAX_NNZ: "njmax (constraint Jacobian non-zeros follow njmax)",
-    mjw.OverflowType.BROADPHASE: "nconmax (contacts per world; one buffer holds nconmax x nworld)",
-    mjw.OverflowType.NARROWPHASE: "nconmax (contacts per world; one buffer holds nconmax x nworld)",
-    mjw.OverflowType.CCD: "nconmax (convex collision contacts)",
-}
-# Device printfs: only the contact-buffer ones, which world 0 alone prints. The others print once
-# per world per substep (thousands of lines); their bits are set anyway and ``check`` reports them.
-# The solver's iteration limits are reached routinely with few iterations: not an error.
-_WARN_OVERFLOW = int(mjw.OverflowType.BROADPHASE | mjw.OverflowType.NARROWPHASE)
-
-
-class SimulationOverflowError(ConfigError):
-    """A contact or constraint buffer overflowed; the message names the setting to raise (a
-    ``ConfigError``: the commands report it as one line, as any other setting out of range)."""
+from olaf.sim.graphs import GraphRunner
+from olaf.sim.views import show_actuator_slice, warp_views
 
 
 def default_device() -> str:
     """'cuda:0' when Warp sees a GPU, else Warp's CPU device."""
     return "cuda:0" if wp.is_cuda_available() else "cpu"
-
-
-def _default_nconmax(robot) -> int:
-    """Contacts one world can make at most: each foot sphere with the floor and with the other
-    foot's spheres, plus 2 per termination shell on the floor (a capsule lying flat). Contacts of
-    all worlds share one buffer of nconmax x num_worlds, so this is also a generous average."""
-    left, right = len(robot.foot_geom_ids("left")), len(robot.foot_geom_ids("right"))
-    return left + right + left * right + 2 * len(robot.termination_geom_ids)
-
-
-def _default_njmax(model: mujoco.MjModel, nconmax: int) -> int:
-    """Constraint rows: per contact 2 (condim - 1) for pyramidal cones (condim for elliptic), a
-    friction-loss row per dof, and a limit row per joint."""
-    condim = int(model.geom_condim.max())
-    pyramidal = model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
-    per_contact = 2 * (condim - 1) if pyramidal and condim > 1 else condim
-    return per_contact * nconmax + model.nv + model.njnt
-
-
-@dataclass
-class SimViews:
-    """Zero-copy torch views of the simulator state (world-major, SI units, MuJoCo conventions)."""
-
-    qpos: torch.Tensor  # (nworld, nq)
-    qvel: torch.Tensor  # (nworld, nv)
-    ctrl: (
-        torch.Tensor
-    )  # (nworld, nu): backbone = torque written by the pipeline, show = servo targets
-    show_targets: torch.Tensor  # (nworld, 10) view into ctrl: the show-function servo targets (rad)
-    act: torch.Tensor
-    xpos: torch.Tensor  # (nworld, nbody, 3)
-    xquat: torch.Tensor  # (nworld, nbody, 4) w, x, y, z
-    xmat: torch.Tensor  # (nworld, nbody, 3, 3)
-    xipos: torch.Tensor
-    site_xpos: torch.Tensor
-    subtree_com: torch.Tensor  # (nworld, nbody, 3)
-    cvel: (
-        torch.Tensor
-    )  # (nworld, nbody, 6): [omega; v] of each body at subtree_com of its root, world axes
-    sensordata: torch.Tensor
-    xfrc_applied: torch.Tensor  # (nworld, nbody, 6): [force; torque] at the body's CoM, world axes
-    qfrc_applied: torch.Tensor
-    time: torch.Tensor
-    # Contacts of the last substep, all worlds in one buffer; valid rows are the first nacon[0].
-    nacon: torch.Tensor
-    contact_worldid: torch.Tensor
-    contact_geom: torch.Tensor
-    contact_dist: torch.Tensor
-    contact_pos: torch.Tensor
-    contact_frame: torch.Tensor
-    # Actuator pipeline state (nworld, 15), backbone order.
-    q_target: torch.Tensor  # the new policy targets (write with set_targets)
-    q_target_prev: torch.Tensor
-    filtered_target: torch.Tensor
-    temperature: torch.Tensor  # degC
-    # Health: sticky per world until reset.
-    diverged: torch.Tensor  # (nworld,) bool
-    diverged_step: torch.Tensor  # (nworld,) int: value of step_count when it was flagged
-    step_count: torch.Tensor  # (1,) int: policy steps since construction
-
-
-@dataclass
-class StepAccumulators:
-    """Quantities gathered over the substeps of the last policy step (torch views)."""
-
-    foot_dvz_sq: torch.Tensor  # (nworld, 2) left, right: sum over substeps of dv_z^2 (m^2/s^2)
-    foot_dvz_sq_clipped: torch.Tensor  # (nworld, 2): sum of min(dv_z^2, dv_max^2)
-    foot_vz: torch.Tensor  # (nworld, 2): sole vertical velocity at the end of the step
-    foot_contact: torch.Tensor  # (nworld, 2) bool: foot touched the ground in any substep
-    foot_foot_contact: torch.Tensor  # (nworld,) bool: the feet touched each other in any substep
-    termination_contact: torch.Tensor  # (nworld,) bool: a termination body touched the ground
-    torque: torch.Tensor  # (nworld, 15): applied torque of the last substep
-    torque_sq_mean: torch.Tensor  # (nworld, 15): mean over the 12 substeps of tau^2
-    temperature_rate: torch.Tensor  # (nworld, 15): (T_end - T_start) / policy dt
 
 
 class Simulator(SimulatorBase):
@@ -189,23 +99,14 @@ class Simulator(SimulatorBase):
         solver_iterations: int | None = None,
         solver_ls_iterations: int | None = None,
     ):
-        self.robot = robot
-        self.num_worlds = int(num_worlds)
+        self._init_common(robot, num_worlds, decimation, qvel_limit, check_every, randomized_fields)
         self.device = wp.get_device(device or default_device())
         self.torch_device = torch.device(
             "cpu" if self.device.is_cpu else f"cuda:{self.device.ordinal}"
         )
-        self.decimation = int(decimation)
-        self.physics_dt = float(robot.model.opt.timestep)
-        self.dt = self.physics_dt * self.decimation
-        self.qvel_limit = float(qvel_limit)
-        self.check_every = int(check_every)  # policy steps between automatic overflow checks
         self.inertia_constants = bool(inertia_constants)
-        self._host_steps = 0
-        self.recording = False  # inside a larger capture (external_capture): launch, no replay
-        self._ids_cache: dict[tuple[int, ...], torch.Tensor] = {}
-        self.nconmax = int(nconmax if nconmax is not None else _default_nconmax(robot))
-        self.njmax = int(njmax if njmax is not None else _default_njmax(robot.model, self.nconmax))
+        self.nconmax = int(nconmax if nconmax is not None else default_nconmax(robot))
+        self.njmax = int(njmax if njmax is not None else default_njmax(robot.model, self.nconmax))
 
         # A private copy of the compiled model for the device. The pipeline's clip is the torque
         # limit; MuJoCo's ctrlrange clamp would cut randomized limits above nominal and desync
@@ -222,12 +123,11 @@ class Simulator(SimulatorBase):
         mujoco.mj_kinematics(mjm, self._mjd0)
         self.init_qpos = self._mjd0.qpos.copy()
 
-        self.randomized_fields = tuple(randomized_fields)
-        with self._scoped():
+        with wp.ScopedDevice(self.device):  # mjw reads the default device; no stream yet
             self.model = mjw.put_model(
                 mjm, batch_sizes=batch_sizes(self.randomized_fields, self.num_worlds, mjm)
             )
-            self.model.opt.warn_overflow = _WARN_OVERFLOW
+            self.model.opt.warn_overflow = WARN_OVERFLOW
             if self.device.is_cuda:
                 self.model.opt.graph_conditional = wp.is_conditional_graph_supported()
             self._model_views: dict[str, torch.Tensor] = {}  # per-world model fields
@@ -244,22 +144,18 @@ class Simulator(SimulatorBase):
             decimation=self.decimation,
             lowpass_cutoff_hz=lowpass_cutoff_hz,
         )
-        self._alloc_accumulators(impact_dv_max)
+        self.accum_arrays = AccumulatorArrays(
+            mjm, robot, self.num_worlds, self.device, impact_dv_max
+        )
         self._make_views()
         self._field_defaults = {
             name: self._field_view(name)[0].clone() for name in self.field_names
         }
 
-        # CUDA: capture and replay on a torch-created stream shared by warp (capture cannot run on
-        # the legacy default stream); step() orders it against the caller's stream on the device.
-        self._torch_stream = torch.cuda.Stream(self.torch_device) if self.device.is_cuda else None
-        self._wp_stream = wp.stream_from_torch(self._torch_stream) if self.device.is_cuda else None
-
+        self.runner = GraphRunner(self.device, self.torch_device)
         all_worlds = torch.arange(self.num_worlds, device=self.torch_device)
         self.graph = None
         self._const_graphs: dict[int, wp.Graph] = {}
-        self._graph_launches: dict[int, Callable[[], None]] = {}  # id(graph) -> its launches
-        self.external_graphs: list = []  # Warp's records of external_capture (see there)
         self.reset(all_worlds)
         if use_graph:
             self.capture()
@@ -267,101 +163,15 @@ class Simulator(SimulatorBase):
     # -----------------------------------------------------------------------------------------
     # Construction helpers.
 
-    @contextlib.contextmanager
     def _scoped(self):
         """Warp device (mjw reads the default device) and, on CUDA, the simulator's stream."""
-        with wp.ScopedDevice(self.device):
-            if self.recording:  # the capture's stream is ours already (external_capture);
-                # no sync on entering: a capturing stream may not wait on an outside event
-                with wp.ScopedStream(self._wp_stream, sync_enter=False):
-                    yield
-            elif self._stream_ready():
-                cur = torch.cuda.current_stream(self.torch_device)
-                self._torch_stream.wait_stream(cur)  # see the caller's writes
-                with wp.ScopedStream(self._wp_stream):
-                    yield
-                cur.wait_stream(self._torch_stream)  # the caller sees ours
-            else:
-                yield
-
-    def _stream_ready(self) -> bool:
-        return getattr(self, "_wp_stream", None) is not None
-
-    def _alloc_accumulators(self, impact_dv_max: float) -> None:
-        n, dev = self.num_worlds, self.device
-        m, robot = self.mj_model, self.robot
-        role = np.zeros(m.ngeom, dtype=np.int32)
-        collides = (m.geom_contype != 0) | (m.geom_conaffinity != 0)
-        role[(m.geom_bodyid == 0) & collides] |= kernels.GROUND
-        role[robot.foot_geom_ids("left")] |= kernels.LEFT_FOOT
-        role[robot.foot_geom_ids("right")] |= kernels.RIGHT_FOOT
-        role[robot.termination_geom_ids] |= kernels.TERMINATION
-        self._geom_role = wp.array(role, dtype=int, device=dev)
-        self._foot_body = wp.array(robot.foot_body_ids.astype(np.int32), dtype=int, device=dev)
-        self._foot_site = wp.array(robot.foot_site_ids.astype(np.int32), dtype=int, device=dev)
-        self._dv_max = wp.array([impact_dv_max], dtype=float, device=dev)
-
-        self._foot_vz = wp.zeros((n, 2), dtype=float, device=dev)
-        self._dvz_sq = wp.zeros((n, 2), dtype=float, device=dev)
-        self._dvz_sq_clipped = wp.zeros((n, 2), dtype=float, device=dev)
-        self._foot_contact = wp.zeros((n, 2), dtype=wp.bool, device=dev)
-        self._foot_foot = wp.zeros(n, dtype=wp.bool, device=dev)
-        self._term_contact = wp.zeros(n, dtype=wp.bool, device=dev)
-        self._diverged = wp.zeros(n, dtype=wp.bool, device=dev)
-        self._diverged_step = wp.full(n, -1, dtype=int, device=dev)
-        self._step_count = wp.zeros(1, dtype=int, device=dev)
+        return self.runner.scoped()
 
     def _make_views(self) -> None:
-        t, d, p = wp.to_torch, self.data, self.pipeline
-        ctrl = t(d.ctrl)
-        show = self.robot.actuator_ids("show")
-        if len(show) and not np.array_equal(show, np.arange(show[0], show[0] + len(show))):
-            raise ValueError("show-function actuators must be contiguous for the show_targets view")
-        self.show_actuator_slice = (
-            slice(int(show[0]), int(show[-1]) + 1) if len(show) else slice(0, 0)
-        )
-        self.views = SimViews(
-            qpos=t(d.qpos),
-            qvel=t(d.qvel),
-            ctrl=ctrl,
-            show_targets=ctrl[:, self.show_actuator_slice],
-            act=t(d.act),
-            xpos=t(d.xpos),
-            xquat=t(d.xquat),
-            xmat=t(d.xmat),
-            xipos=t(d.xipos),
-            site_xpos=t(d.site_xpos),
-            subtree_com=t(d.subtree_com),
-            cvel=t(d.cvel),
-            sensordata=t(d.sensordata),
-            xfrc_applied=t(d.xfrc_applied),
-            qfrc_applied=t(d.qfrc_applied),
-            time=t(d.time),
-            nacon=t(d.nacon),
-            contact_worldid=t(d.contact.worldid),
-            contact_geom=t(d.contact.geom),
-            contact_dist=t(d.contact.dist),
-            contact_pos=t(d.contact.pos),
-            contact_frame=t(d.contact.frame),
-            q_target=p.targets,
-            q_target_prev=p.target_prev,
-            filtered_target=p.filtered_target,
-            temperature=p.temperature,
-            diverged=t(self._diverged),
-            diverged_step=t(self._diverged_step),
-            step_count=t(self._step_count),
-        )
-        self.accum = StepAccumulators(
-            foot_dvz_sq=t(self._dvz_sq),
-            foot_dvz_sq_clipped=t(self._dvz_sq_clipped),
-            foot_vz=t(self._foot_vz),
-            foot_contact=t(self._foot_contact),
-            foot_foot_contact=t(self._foot_foot),
-            termination_contact=t(self._term_contact),
-            torque=p.torque,
-            torque_sq_mean=p.torque_sq_mean,
-            temperature_rate=p.temperature_rate,
-        )
+        t, d, h = wp.to_torch, self.data, self.accum_arrays
+        self.show_actuator_slice = show_actuator_slice(self.robot)
+        self.views = warp_views(d, self.pipeline, h, self.show_actuator_slice)
+        self.accum = h.step_accumulators(self.pipeline)
         self._overflow = t(d.overflow)
         # made once, as every view: on CUDA wp.to_torch is torch.as_tensor(device=), which the
         # step's no-host-sync check (profiling.no_host_sync) cannot tell from a copy of host data
@@ -370,42 +180,6 @@ class Simulator(SimulatorBase):
     # -----------------------------------------------------------------------------------------
     # The policy step: what the graph records.
 
-    def _launch_contact_flags(self) -> None:
-        d = self.data
-        wp.launch(
-            kernels.contact_flags,
-            dim=d.naconmax,
-            inputs=[
-                d.nacon,
-                d.contact.geom,
-                d.contact.worldid,
-                d.contact.dist,
-                d.contact.includemargin,
-                d.contact.type,
-                self._geom_role,
-            ],
-            outputs=[self._foot_contact, self._foot_foot, self._term_contact],
-        )
-
-    def _launch_foot_velocity(self, first: bool, init: bool = False) -> None:
-        d = self.data
-        wp.launch(
-            kernels.foot_velocity,
-            dim=(self.num_worlds, 2),
-            inputs=[
-                first,
-                init,
-                self._foot_body,
-                self._foot_site,
-                self.model.body_rootid,
-                d.cvel,
-                d.subtree_com,
-                d.site_xpos,
-                self._dv_max,
-            ],
-            outputs=[self._foot_vz, self._dvz_sq, self._dvz_sq_clipped],
-        )
-
     def _refresh_kinematics(self) -> None:
         """Positions, frames, subtree CoMs and body velocities of the current qpos/qvel."""
         mjw.kinematics(self.model, self.data)
@@ -413,25 +187,17 @@ class Simulator(SimulatorBase):
         mjw.com_vel(self.model, self.data)
 
     def _launch_policy_step(self) -> None:
-        m, d = self.model, self.data
-        self._foot_contact.zero_()
-        self._foot_foot.zero_()
-        self._term_contact.zero_()
+        m, d, h = self.model, self.data, self.accum_arrays
+        h.clear_contacts()
         for k in range(self.decimation):
             self.pipeline.launch(k, d.qpos, d.qvel, d.ctrl)
             mjw.step(m, d)
-            self._launch_contact_flags()
+            h.launch_contact_flags(d)
             if k >= 1:  # after substep 0, cvel is the state the previous step already read
-                self._launch_foot_velocity(first=(k == 1))
+                h.launch_foot_velocity(m, d, first=(k == 1))
         self._refresh_kinematics()
-        self._launch_foot_velocity(first=(self.decimation == 1))
-        wp.launch(
-            kernels.check_health,
-            dim=self.num_worlds,
-            inputs=[m.nq, m.nv, self.qvel_limit, d.qpos, d.qvel, self._step_count],
-            outputs=[self._diverged, self._diverged_step],
-        )
-        wp.launch(kernels.count_step, dim=1, inputs=[self._step_count])
+        h.launch_foot_velocity(m, d, first=(self.decimation == 1))
+        h.launch_health(m, d, self.qvel_limit)
 
     def capture(self) -> None:
         """Record the policy step as a graph (again, e.g. after arrays had to be replaced), and
@@ -451,41 +217,15 @@ class Simulator(SimulatorBase):
         state afterwards. Python's gc is off during capture: a collection during capture has
         corrupted graphs (mjlab, mujoco_warp issues).
         """
-        if self.device.is_cuda and not wp.is_mempool_enabled(self.device):
-            # mjw.step allocates its solver scratch per call: inside a capture that needs the
-            # stream-ordered allocator.
-            raise RuntimeError(
-                f"CUDA graph capture needs Warp's memory pool on {self.device}: "
-                "wp.set_mempool_enabled(device, True), or Simulator(..., use_graph=False)"
-            )
-        snapshot = self.save_state()
-        with self._scoped():
-            launches()
-        self.load_state(snapshot)
-        gc_enabled = gc.isenabled()
-        gc.disable()
-        try:
-            with self._scoped():
-                with wp.ScopedCapture(device=self.device, stream=self._wp_stream) as capture:
-                    launches()
-        finally:
-            if gc_enabled:
-                gc.enable()
-        self._graph_launches[id(capture.graph)] = launches
-        return capture.graph
+        return self.runner.capture(launches, self.save_state, self.load_state)
 
     def launch_graph(self, graph: wp.Graph) -> None:
         """Replay a graph from ``capture_graph``, ordered after the caller's torch work.
 
         Inside ``external_capture`` (a CUDA graph may not be launched into a stream that is
         being captured) its launches run instead, and the outer capture records them."""
-        with self._scoped():
-            if self.recording:
-                self._graph_launches[id(graph)]()
-            else:
-                wp.capture_launch(graph, stream=self._wp_stream)
+        self.runner.launch(graph)
 
-    @contextlib.contextmanager
     def external_capture(self, conditional: bool = True):
         """Let a CUDA graph capture that the caller began on this simulator's stream
         (``torch.cuda.graph(g, stream=sim.torch_stream)``) record the simulator's work too:
@@ -494,25 +234,26 @@ class Simulator(SimulatorBase):
         conditional: the solver's early exit as a conditional node of the outer graph (Warp
         pauses and resumes the capture to insert it, which gives the capture a new id), or
         (False) a fixed ``opt.iterations`` loop, as MuJoCo-Warp runs without graphs."""
-        if not self.device.is_cuda:
-            raise RuntimeError("external_capture needs a CUDA device")
-        opt = self.model.opt
-        was = opt.graph_conditional
-        opt.graph_conditional = was and conditional
-        wp.capture_begin(stream=self._wp_stream, external=True)
-        self.recording = True
-        try:
-            yield
-        finally:
-            self.recording = False
-            opt.graph_conditional = was
-            # the Graph keeps the kernel modules it launched alive: kept with the simulator
-            self.external_graphs.append(wp.capture_end(stream=self._wp_stream))
+        return self.runner.external_capture(self.model.opt, conditional)
+
+    @property
+    def recording(self) -> bool:
+        """Inside a larger capture (external_capture): graphs launch as their kernels, no replay."""
+        return self.runner.recording
+
+    @recording.setter
+    def recording(self, value: bool) -> None:
+        self.runner.recording = value
+
+    @property
+    def external_graphs(self) -> list:
+        """Warp's records of external_capture, kept alive with the simulator."""
+        return self.runner.external_graphs
 
     @property
     def torch_stream(self):
         """The CUDA stream the simulator launches on (None on the CPU)."""
-        return self._torch_stream
+        return self.runner.torch_stream
 
     def advance(self, q_target: torch.Tensor | None = None) -> None:
         """The device work of ``step`` (what a recorded environment step records)."""
@@ -587,7 +328,7 @@ class Simulator(SimulatorBase):
             W.assign(v.diverged_step, sel, -1)
         with self._scoped():
             self._refresh_kinematics()
-            self._launch_foot_velocity(first=True, init=True)
+            self.accum_arrays.launch_foot_velocity(self.model, self.data, first=True, init=True)
 
     # -----------------------------------------------------------------------------------------
     # Per-world model fields (absolute values; defaults kept).
@@ -614,12 +355,7 @@ class Simulator(SimulatorBase):
         hundred small launches): randomize several fields with update_constants=False and call
         ``update_constants`` once. Actuator fields (kp, kd, tau_max, ...) take effect next substep.
         """
-        view = self._field_view(name)
-        sel = self.selection(worlds)
-        values = torch.as_tensor(values, dtype=view.dtype, device=self.torch_device)
-        el = None if element_ids is None else self._device_ids(element_ids)
-        with torch.no_grad():
-            W.assign(view, sel, values, cols=el)
+        self._assign_field(name, self.selection(worlds), values, element_ids)
         if update_constants and name in self.randomized_fields:
             self.update_constants((name,))
 
@@ -665,11 +401,11 @@ class Simulator(SimulatorBase):
     @property
     def impact_dv_max(self) -> float:
         """Saturation of the per-substep foot velocity change (m/s; a host read)."""
-        return float(wp.to_torch(self._dv_max).item())
+        return float(wp.to_torch(self.accum_arrays.dv_max).item())
 
     def set_impact_dv_max(self, dv_max: float) -> None:
         """Saturation of the per-substep foot velocity change in foot_dvz_sq_clipped (m/s)."""
-        wp.to_torch(self._dv_max).fill_(float(dv_max))
+        wp.to_torch(self.accum_arrays.dv_max).fill_(float(dv_max))
 
     def check(self, raise_on_overflow: bool = True) -> torch.Tensor:
         """Check buffers and health (one host sync: call every N steps, not inside a step).
@@ -682,14 +418,7 @@ class Simulator(SimulatorBase):
         """
         overflow = self._overflow.cpu().numpy()
         if raise_on_overflow:
-            for bit, setting in _BUFFER_OVERFLOWS.items():
-                worlds = np.flatnonzero(overflow & int(bit))
-                if len(worlds):
-                    raise SimulationOverflowError(
-                        f"MuJoCo-Warp {bit.name} overflow in {len(worlds)} world(s) "
-                        f"(first {worlds[:8].tolist()}) "
-                        f"with nconmax={self.nconmax}, njmax={self.njmax}: raise {setting}."
-                    )
+            raise_on_buffer_overflow(overflow, self.nconmax, self.njmax)
         return self.views.diverged.clone()
 
     # -----------------------------------------------------------------------------------------

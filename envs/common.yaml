@@ -48,7 +48,7 @@ observations:
       joint_position: {noise: 0.01}
       joint_velocity: {noise: 0.5, scale: 0.1}
       previous_actions: {}
-      neck_temperature: {noise: 0.07}   # ~0.5 degC in the [-1, 1] scaling
+      neck_temperature: {func: temperature, params: {joints: neck}, noise: 0.07}  # ~0.5 degC in [-1, 1]
       control_input: {}
   # The critic: the same without noise, plus privileged state (paper "Training": noiseless
   # measurements, friction, terrain heights; we add what else the randomization chose).
@@ -62,7 +62,7 @@ observations:
       joint_position: {}
       joint_velocity: {scale: 0.1}
       previous_actions: {}
-      neck_temperature: {}
+      neck_temperature: {func: temperature, params: {joints: neck}}
       control_input: {}
       friction: {}
       terrain_heights: {}

@@ -123,7 +123,7 @@ case "${1:-}" in
       "${@:2}" 2>&1 | grep -v "^\[olaf_" | tail -16
     python3 - <<'PY' 2>&1 | tail -4
 import json, os
-from olaf.reference import bench_generator
+from olaf.bench.generator import bench_generator
 rows = {k: bench_generator(8192, k, device="cuda") for k in ("walk", "stand")}
 print("generator, 8192 worlds, cuda:", rows)
 json.dump(rows, open(os.path.join(os.environ.get("OUT", "/tmp/out"), "generator_cuda.json"), "w"), indent=2)

@@ -9,6 +9,7 @@ import torch
 from olaf.config import ConfigError
 from olaf.env import OlafEnv
 from olaf.tasks import ResetCfg, load_task
+from olaf.terms import rewards as R
 
 NUM = 4
 
@@ -129,10 +130,8 @@ def test_after_a_reset_the_action_history_is_the_held_start_pose(env):
     held = env.q_default + env.action_scale * env.actions.previous
     torch.testing.assert_close(held, env.sim.views.q_target, atol=1e-5, rtol=0)
     # so a policy that keeps holding the start pose pays no action-rate penalty
-    from olaf.terms import rewards as R
-
     env.actions.push(env.actions.current.clone())
-    assert torch.all(R.leg_action_rate(env) == 0.0)
+    assert torch.all(R.action_rate(env, env.index.legs) == 0.0)
 
 
 def test_commands_stay_in_range_and_are_resampled_when_their_hold_runs_out():

@@ -194,3 +194,45 @@ def test_the_package_has_no_import_cycles():
     graph = import_graph(REPO / "src")
     graph["olaf.config"] = graph["olaf.config"] | {"olaf.env"}
     assert any("olaf.config" in c and "olaf.env" in c for c in import_cycles(graph))
+
+
+# Third-party packages a function may import when it runs rather than when its module loads:
+# heavy, optional, or needed by one command only. Any other import, and every import of an olaf
+# module, belongs at the top of its module (a local olaf import hides a cycle or a slow path).
+LAZY_IMPORTS = {
+    "matplotlib", "rerun", "onnx", "onnxruntime", "onnxscript", "tensorboard", "torch",
+    "tensordict", "warp", "mujoco", "rsl_rl",
+}  # fmt: skip
+
+
+def function_local_imports(root: Path) -> list[str]:
+    """'file:line module' of every import inside a function body that is neither the standard
+    library's nor in LAZY_IMPORTS."""
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        tree = ast.parse(path.read_text(), str(path))
+        for fn in ast.walk(tree):
+            if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            for node in ast.walk(fn):
+                if isinstance(node, ast.ImportFrom):
+                    names = [node.module or "."] if node.level == 0 else ["."]
+                elif isinstance(node, ast.Import):
+                    names = [a.name for a in node.names]
+                else:
+                    continue
+                for name in names:
+                    top = name.split(".")[0]
+                    if top in sys.stdlib_module_names or top in LAZY_IMPORTS:
+                        continue
+                    found.append(f"{path.relative_to(root)}:{node.lineno} {name}")
+    return sorted(set(found))
+
+
+def test_no_function_imports_an_olaf_module():
+    assert function_local_imports(REPO / "src") == []
+
+
+def test_the_local_import_check_sees_one(tmp_path):
+    (tmp_path / "m.py").write_text("def f():\n    from olaf.env import make_env\n    import json\n")
+    assert function_local_imports(tmp_path) == ["m.py:2 olaf.env"]

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import torch
 
+from olaf.bench.generator import bench_generator
+from olaf.kinds import build_generator
 from olaf.reference import (
     GridInterpolator,
-    bench_generator,
-    build_generator,
     build_library,
     cache_file,
     lipm,

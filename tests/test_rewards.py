@@ -7,10 +7,14 @@ import pytest
 import torch
 
 from olaf.config import ConfigError
+from olaf.managers.base import resolve_term
 from olaf.managers.reward import RewardManager
+from olaf.robot import load_robot
 from olaf.rotations import quat_box_minus, quat_from_rpy
-from olaf.tasks import ThermalCfg, load_task
+from olaf.tasks import TermCfg, ThermalCfg, load_task
 from olaf.terms import rewards as R
+
+GROUPS = load_robot().groups  # backbone: 12 leg joints, then the neck's 3
 
 # Table III: standing / walking weights.
 TABLE_III = {
@@ -137,6 +141,7 @@ def _env_with(num=2, **state):
     return SimpleNamespace(
         num_envs=num,
         device="cpu",
+        robot=SimpleNamespace(groups=GROUPS),
         dt=0.02,
         index=idx,
         ref=ref,
@@ -158,7 +163,7 @@ def test_imitation_terms_are_one_on_the_reference_and_penalties_zero():
         "linear_velocity_xy",
         "angular_velocity_z",
     ):
-        assert torch.all(getattr(R, name)(env) == 1.0), name
+        assert torch.all(_term(env, name) == 1.0), name
     assert torch.all(R.contact(env) == 2.0)
     for name in (
         "leg_joint_position",
@@ -169,7 +174,7 @@ def test_imitation_terms_are_one_on_the_reference_and_penalties_zero():
         "foot_foot_collision",
         "impact_reduction",
     ):
-        assert torch.all(getattr(R, name)(env) == 0.0), name
+        assert torch.all(_term(env, name) == 0.0), name
 
 
 def test_torso_position_kernel_matches_hand_computation():
@@ -185,10 +190,10 @@ def test_action_rate_and_acceleration_use_the_last_three_position_targets():
     env.actions.previous[0, 0] = 0.1
     env.actions.before_previous[0, 0] = 0.05
     env.actions.current[0, 13] = 0.2  # neck yaw
-    assert R.leg_action_rate(env).item() == pytest.approx(-((0.5 * 0.2) ** 2))
+    assert _one(env, "leg_action_rate") == pytest.approx(-((0.5 * 0.2) ** 2))
     expected = -((0.5 * (0.3 - 0.2 + 0.05)) ** 2)
-    assert R.leg_action_acceleration(env).item() == pytest.approx(expected)
-    assert R.neck_action_rate(env).item() == pytest.approx(-((0.5 * 0.2) ** 2))
+    assert _one(env, "leg_action_acceleration") == pytest.approx(expected)
+    assert _one(env, "neck_action_rate") == pytest.approx(-((0.5 * 0.2) ** 2))
 
 
 def test_survival_is_paid_while_up_and_not_on_the_step_that_fails():
@@ -234,15 +239,24 @@ def test_only_positive_rewards_floor_a_step_at_zero_but_log_every_term():
 
 
 def test_unknown_reward_term_fails_with_the_known_ones():
-    from olaf.tasks import TermCfg
-
     bad = {"torso_wobble": TermCfg(weight=1.0)}
     with pytest.raises(ConfigError, match="unknown reward term 'torso_wobble'; known: .*survival"):
         RewardManager(bad, _env_with())
 
 
+WALK_REWARDS = load_task("olaf_walk").rewards
+
+
+def _term(env, name, **params):
+    """The walking task's reward entry ``name`` (its function and parameters, ``params`` on
+    top), built for ``env`` as the reward manager builds it, evaluated."""
+    entry = WALK_REWARDS[name]
+    term = resolve_term(R, "reward", name, entry.func, {**entry.params, **params}, env)
+    return term(env)
+
+
 def _one(env, name, **params):
-    return getattr(R, name)(env, **params)[0].item()
+    return _term(env, name, **params)[0].item()
 
 
 def test_every_table_II_term_against_a_hand_computed_value():
@@ -293,14 +307,14 @@ def test_the_impact_term_at_the_papers_weight_is_felt_on_a_hard_touchdown_and_sa
     env = _env_with(num=1)
     handed = []
     env.sim.set_impact_dv_max = handed.append
-    R.impact_reduction.setup(env, a_max=a_max)
+    impact = R.ImpactReduction(env, a_max=a_max)
     assert handed == [pytest.approx(a_max / 600)]  # saturation of each substep's velocity change
     env.state.foot_dvz_sq_clipped[0] = torch.tensor([3 * min(0.5 / 3, handed[0]) ** 2, 0.0])
-    share = w_impact * -R.impact_reduction(env).item() / w_survival
+    share = w_impact * -impact(env).item() / w_survival
     assert 0.1 < share < 1.0
     # at most every substep saturated on both feet: bounded, whatever the contact solver does
     env.state.foot_dvz_sq_clipped[0] = torch.full((2,), 12 * handed[0] ** 2)
-    assert -R.impact_reduction(env).item() == pytest.approx(2 * a_max**2, rel=1e-5)
+    assert -impact(env).item() == pytest.approx(2 * a_max**2, rel=1e-5)
 
 
 def test_neck_temperature_term_reads_the_neck_only_and_the_clipped_rate():
@@ -326,4 +340,84 @@ def test_the_thermal_barrier_limit_is_the_tasks_one_t_max():
     assert _one(env, "neck_temperature") == 0.0  # below 80 degC: allowed
     env.cfg = SimpleNamespace(thermal=ThermalCfg(T_max=75.0))
     assert _one(env, "neck_temperature") == pytest.approx(-0.312 * 3.0, rel=1e-5)
-    assert R.neck_temperature(env, t_max=80.0)[0].item() == 0.0
+    assert _one(env, "neck_temperature", t_max=80.0) == 0.0
+
+
+# ---------------------------------------------------------------------------------------------
+# Terms as a researcher adds them: a joint selection, a term in any module, a term with state
+
+
+def test_a_joint_term_acts_on_the_joints_its_selection_names():
+    """A group, a list of names and a pattern select the same way; the paper's leg and neck
+    terms are one function with two selections."""
+    env = _env_with(num=1)
+    env.state.q[0, 3] = 0.1  # left knee
+    env.state.q[0, 9] = 0.2  # right knee
+    env.state.q[0, 13] = 0.3  # neck yaw
+    assert _one(env, "leg_joint_position") == pytest.approx(-(0.01 + 0.04))
+    assert _one(env, "neck_joint_position") == pytest.approx(-0.09)
+    assert _one(env, "leg_joint_position", joints=".*_knee") == pytest.approx(-(0.01 + 0.04))
+    assert _one(env, "leg_joint_position", joints=["left_knee"]) == pytest.approx(-0.01)
+    assert _one(env, "leg_joint_position", joints="right_leg") == pytest.approx(-0.04)
+
+
+@pytest.mark.parametrize(
+    "joints, message",
+    [
+        ("left_elbow", "selects no backbone joint"),
+        (["left_knee", "tail"], r"unknown backbone joint\(s\) \['tail'\]"),
+        ("(", "is not a group or a pattern"),
+        (3, "expected a group name, a list of joint names or a pattern"),
+    ],
+)
+def test_a_bad_joint_selection_is_one_line_naming_the_term(joints, message):
+    with pytest.raises(ConfigError, match=f"reward term 'leg_joint_position'.*{message}"):
+        _term(_env_with(), "leg_joint_position", joints=joints)
+
+
+def test_a_term_without_its_required_selection_is_refused_when_the_task_is_built():
+    bad = {"leg_joint_position": TermCfg(weight=1.0, func="joint_position")}
+    with pytest.raises(ConfigError, match="parameter 'joints' is required"):
+        RewardManager(bad, _env_with())
+
+
+def upright_bonus(env, height: float = 0.5) -> torch.Tensor:
+    """A term defined outside olaf: 1 where the torso is above ``height``."""
+    return (env.state.torso_pos_p[:, 2] > height).float()
+
+
+class StepsSinceReset:
+    """A term with state per world: the steps since its world's last reset."""
+
+    def __init__(self, env, scale: float = 1.0):
+        self.count = torch.zeros(env.num_envs)
+        self.scale = scale
+
+    def __call__(self, env) -> torch.Tensor:
+        self.count += 1.0
+        return self.scale * self.count
+
+    def reset(self, env_ids) -> None:
+        self.count[env_ids] = 0.0
+
+
+def test_a_term_may_live_in_any_module_and_keep_state_with_a_reset():
+    module = __name__
+    cfg = {
+        "upright": TermCfg(weight=1.0, func=f"{module}:upright_bonus", params={"height": 0.3}),
+        "age": TermCfg(weight=2.0, func=f"{module}:StepsSinceReset"),
+    }
+    env = _env_with()
+    env.state.torso_pos_p[1, 2] = 0.4
+    m = RewardManager(cfg, env)
+    torch.testing.assert_close(m.compute(), torch.tensor([2.0, 3.0]) * 0.02)
+    torch.testing.assert_close(m.compute(), torch.tensor([4.0, 5.0]) * 0.02)
+    m.reset(torch.tensor([0]))  # world 0 starts again: its count, not world 1's
+    torch.testing.assert_close(m.compute(), torch.tensor([2.0, 7.0]) * 0.02)
+    with pytest.raises(ConfigError, match="unknown parameter 'hight'.*accepts: height"):
+        RewardManager({"u": TermCfg(weight=1.0, func=f"{module}:upright_bonus",
+                                    params={"hight": 0.3})}, env)  # fmt: skip
+    with pytest.raises(ConfigError, match="has no term 'nothing_here'"):
+        RewardManager({"u": TermCfg(weight=1.0, func=f"{module}:nothing_here")}, env)
+    with pytest.raises(ConfigError, match="cannot import 'no_such_module_xyz'"):
+        RewardManager({"u": TermCfg(weight=1.0, func="no_such_module_xyz:f")}, env)

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import torch
 
-from olaf.managers.command import COMMAND_NAMES
+from olaf.kinds import COMMAND_NAMES
 from olaf.runtime import animation as an
 from olaf.runtime.joystick import IdleSource, KeyboardSource, ShowScript
 from olaf.runtime.policy import METADATA_FILE, Policy, PolicyError
@@ -128,7 +128,7 @@ def stand_layout(robot):
 
 def _layout(robot, task, view_cls):
     from olaf.actuators import MujocoActuators
-    from olaf.reference import build_generator
+    from olaf.kinds import build_generator
     from olaf.tasks import load_task
 
     cfg = load_task(task)
@@ -374,7 +374,7 @@ def test_keys_switch_walk_and_stand_play_clips_and_stop():
 
 
 def test_switch_plan_meets_in_double_support(robot):
-    from olaf.reference import build_generator
+    from olaf.kinds import build_generator
 
     walk, stand = (
         build_generator(robot, "walk", progress=False),

@@ -166,7 +166,7 @@ def per_world_state(env) -> dict[str, torch.Tensor]:
         out[name] = getattr(v, name).clone()
     out.update({f"field/{n}": sim.get_field(n).clone() for n in sim.field_names})
     out["subtreemass"] = wp.to_torch(sim.model.body_subtreemass).clone()
-    for name in ("phase", "path_frame", "episode_step", "_qd_prev"):
+    for name in ("phase", "path_frame", "episode_step", "qd_previous"):
         out[name] = getattr(env, name).clone()
     out["command"], out["command_time"] = env.commands.command.clone(), env.commands.time_left
     out["command_time"] = out["command_time"].clone()

@@ -25,6 +25,8 @@ from typing import Any, Literal, TypeVar, Union
 
 import yaml
 
+from olaf.files import write_text
+
 T = TypeVar("T")
 INCLUDE_KEY = "_include_"
 _NoneType = type(None)
@@ -158,8 +160,6 @@ def _resolve_includes(node: Any, path: Path, stack: tuple[Path, ...]) -> Any:
 
 def save_yaml(cfg: Any, path: str | Path) -> None:
     """Write a config (dataclass or dict) as YAML that `load_yaml` + `from_dict` read back equal."""
-    from olaf.files import write_text
-
     text = yaml.dump(to_dict(cfg), Dumper=_Dumper, sort_keys=False, default_flow_style=None)
     write_text(path, text)
 

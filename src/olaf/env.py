@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-from dataclasses import dataclass
 
 import torch
 
@@ -35,120 +34,22 @@ from olaf import worlds as W
 from olaf.actuators import action_to_target
 from olaf.config import ConfigError
 from olaf.episode_log import EpisodeLog
-from olaf.managers.command import VELOCITY, CommandManager
+from olaf.kinds import task_kind
+from olaf.managers.command import CommandManager
 from olaf.managers.event import EventManager
 from olaf.managers.observation import ObservationManager
 from olaf.managers.reward import RewardManager
 from olaf.managers.termination import TerminationManager
 from olaf.profiling import StageTimer
-from olaf.reference import build_generator
-from olaf.reference import path_frame as pf
-from olaf.robot import Robot, load_robot
-from olaf.rotations import quat_apply, quat_apply_inverse, quat_mul
+from olaf.robot import load_robot
 from olaf.sim import default_device
 from olaf.sim.backends import make_simulator
-from olaf.tasks import TaskCfg
+from olaf.starts import perturb_start, state_on_reference
+from olaf.state import RobotState, measure_state
+from olaf.step_graph import StepGraph
+from olaf.tasks import TaskCfg, load_task
 from olaf.terrain import Terrain
-
-
-@dataclass
-class RobotState:
-    """The measured robot after a step (what observations and rewards read)."""
-
-    torso_pos_w: torch.Tensor
-    torso_quat_w: torch.Tensor
-    torso_lin_vel_w: torch.Tensor
-    torso_ang_vel_w: torch.Tensor
-    torso_pos_p: torch.Tensor  # relative to the path frame (superscript P)
-    torso_quat_p: torch.Tensor
-    torso_lin_vel_p: torch.Tensor
-    torso_ang_vel_p: torch.Tensor
-    torso_lin_vel_b: torch.Tensor  # in the root frame (superscript R)
-    torso_ang_vel_b: torch.Tensor
-    q: torch.Tensor  # backbone joints, actuator order (legs, neck)
-    qd: torch.Tensor
-    qdd: torch.Tensor
-    torque_sq: torch.Tensor  # mean over substeps of tau^2
-    temperature: torch.Tensor
-    temperature_clipped: torch.Tensor
-    temperature_rate_clipped: torch.Tensor  # thermal model's dT/dt at the clipped temperature
-    foot_contact: torch.Tensor  # (N, 2) bool, any substep
-    foot_foot_contact: torch.Tensor
-    foot_dvz_sq_clipped: torch.Tensor  # (N, 2) sum over substeps of min(dv_z^2, dv_max^2)
-    foot_pos_w: torch.Tensor  # (N, 2, 3) sole sites
-    foot_height: torch.Tensor  # (N, 2) above the terrain
-
-
-class ActionHistory:
-    """a_t, a_{t-1}, a_{t-2} for the action-rate and action-acceleration terms.
-
-    A world given a non-finite action (a NaN from a diverging policy) holds its last action
-    instead, so that no NaN reaches the physics, the rewards or the observations, and is flagged
-    ``invalid``: the ``diverged`` termination ends it with a reward of 0."""
-
-    def __init__(self, n: int, dim: int, device):
-        self.current = torch.zeros(n, dim, device=device)
-        self.previous = torch.zeros_like(self.current)
-        self.before_previous = torch.zeros_like(self.current)
-        self.invalid = torch.zeros(n, dtype=torch.bool, device=device)
-
-    def push(self, action: torch.Tensor) -> None:
-        finite = torch.isfinite(action).all(dim=-1)
-        self.invalid.copy_(~finite)
-        self.before_previous.copy_(self.previous)
-        self.previous.copy_(self.current)
-        self.current.copy_(torch.where(finite[:, None], action, self.previous))
-
-    def reset(self, env_ids, held: torch.Tensor | float = 0.0) -> None:
-        """As if ``held`` (the action that gives the targets the actuators now hold) had been
-        applied for the last three steps. ``env_ids``: indices or a bool mask (``olaf.worlds``)."""
-        for a in (self.current, self.previous, self.before_previous):
-            W.assign(a, env_ids, held)
-
-
-class Wrenches:
-    """External forces: a short push on the torso and small persistent disturbances."""
-
-    def __init__(self, robot: Robot, n: int, device):
-        names = ["torso", "head", "left_foot", "right_foot"]
-        self.disturbance_bodies = torch.tensor(robot.body_ids(names), device=device)
-        self.push = torch.zeros(n, 6, device=device)
-        self.push_time_left = torch.zeros(n, device=device)
-        self.disturbance = torch.zeros(n, len(self.disturbance_bodies), 6, device=device)
-
-    def total(self, dt: float) -> torch.Tensor:
-        """(N, bodies, 6) to apply during the next step; pushes expire after their duration."""
-        w = self.disturbance.clone()
-        w[:, 0] = self.torso_upcoming()
-        self.push_time_left -= dt
-        return w
-
-    def torso_upcoming(self) -> torch.Tensor:
-        """(N, 6) the torso's wrench during the next step (its push, zero once expired, on top
-        of its disturbance): what ``total`` applies and the critic is told."""
-        return self.disturbance[:, 0] + self.push * (self.push_time_left > 0).float()[:, None]
-
-    def reset(self, env_ids) -> None:
-        for x in (self.push, self.push_time_left, self.disturbance):
-            W.assign(x, env_ids, 0.0)
-
-
-class Privileged:
-    """What randomization chose for each world (the critic may see it)."""
-
-    def __init__(self, n: int, num_actions: int, device, friction: float):
-        self.friction = torch.full((n,), friction, device=device)
-        self.mass_com = torch.zeros(n, 5, device=device)
-        self.actuator_scales = torch.ones(n, 3 * num_actions, device=device)
-
-
-class JointIndex:
-    """Where the legs and the neck sit inside the 15 backbone entries."""
-
-    def __init__(self, robot: Robot, device):
-        names = robot.groups["backbone"]
-        self.legs = torch.tensor([names.index(j) for j in robot.groups["legs"]], device=device)
-        self.neck = torch.tensor([names.index(j) for j in robot.groups["neck"]], device=device)
+from olaf.world_buffers import ActionHistory, JointIndex, Privileged, Wrenches
 
 
 def _untimed(stage: str):
@@ -208,7 +109,8 @@ class OlafEnv:
         self.reset_by_mask = self.device.type == "cuda" if reset_by_mask is None else reset_by_mask
         self.dt = self.sim.dt
         self.max_episode_steps = int(round(cfg.episode_length_s / self.dt))
-        self.kind = cfg.kind
+        self.kind = cfg.kind  # its name; ``task_kind`` does what differs between kinds
+        self.task_kind = task_kind(cfg.kind)
 
         r, dev = self.robot, self.device
         self.index = JointIndex(r, dev)
@@ -221,6 +123,8 @@ class OlafEnv:
         self.action_scale = scale
         self.joint_limits = torch.tensor(r.joint_range("backbone"), dtype=torch.float32, device=dev)
         self.backbone_qpos = torch.tensor(r.qpos_ids("backbone"), device=dev)
+        # the show joints' pose of every start (made here: a host copy inside the step would sync)
+        self.stand_qpos = torch.tensor(r.keyframe_qpos("stand"), dtype=torch.float32, device=dev)
         self.backbone_dof_ids = torch.tensor(r.dof_ids("backbone"), device=dev)
         self.foot_sites = torch.tensor(r.foot_site_ids, device=dev)
         self.foot_bodies = torch.tensor(r.foot_body_ids, device=dev)
@@ -240,20 +144,23 @@ class OlafEnv:
             k: self.sim.field_default(f"thermal_{k}") for k in ("alpha", "beta", "T_ambient")
         }
 
-        self.reference = build_generator(r, cfg.kind, cfg.reference, device=dev)
-        self.commands = CommandManager(cfg.commands, cfg.kind, self.num_envs, dev)
+        self.reference = self.task_kind.build_generator(r, cfg.reference, device=dev)
+        self.commands = CommandManager(cfg.commands, self.task_kind, self.num_envs, dev)
         self.actions = ActionHistory(self.num_envs, self.num_actions, dev)
         self.wrenches = Wrenches(r, self.num_envs, dev)
         self.privileged = Privileged(self.num_envs, self.num_actions, dev, friction=1.0)
         self.episode_step = torch.zeros(self.num_envs, dtype=torch.long, device=dev)
         self.phase = torch.zeros(self.num_envs, device=dev)
         self.path_frame = torch.zeros(self.num_envs, 3, device=dev)
-        self._qd_prev = torch.zeros(self.num_envs, self.num_actions, device=dev)
+        self.qd_previous = torch.zeros(self.num_envs, self.num_actions, device=dev)
         self._steps_since_inertia = 0  # policy steps since the inverse weights were recomputed
         self._inertia_stale = False  # a reset since then skipped them (by mask: every step)
 
         self.events = EventManager(cfg.events, self)
         self.terminations = TerminationManager(cfg.terminations, self)
+        # managers whose terms may keep state per world, reset with their worlds (the reward
+        # manager's are reset with its episode sums; the observations join once built)
+        self._term_state = [self.terminations]
         self.rewards = RewardManager(cfg.rewards, self, cfg.only_positive_rewards)
         self.episode_log = EpisodeLog(
             self.rewards.episode_log_keys + self.terminations.episode_log_keys,
@@ -279,6 +186,7 @@ class OlafEnv:
         if cfg.sim.reset_pool_every and self.reset_by_mask:
             self._start_pool = self._draw_starts(self.num_envs)
         self.observations = ObservationManager(cfg.observations, self)
+        self._term_state.append(self.observations)
         self._managers, self._observe = self.managers_step, self.observations.compute
         if cfg.sim.compile:
             # fixed shapes: one graph each, compiled at the first step (dynamo guards on the
@@ -294,8 +202,6 @@ class OlafEnv:
             self._reset_start_compiled = torch.compile(self._reset_start, dynamic=False)
         self.obs = self.observations.compute()
         if self._use_cuda_graph(cfg.sim.cuda_graph):
-            from olaf.step_graph import StepGraph
-
             self._step_graph = StepGraph(self)
 
     # -----------------------------------------------------------------------------------------
@@ -401,69 +307,17 @@ class OlafEnv:
         return terminated, truncated, reward
 
     def advance_phase_and_path_frame(self) -> None:
-        v = self.sim.views
-        walking = self.kind == "walk"
-        if walking:
-            self.phase = torch.remainder(self.phase + self.dt / self.reference.period, 1.0)
-            v_path, feet, feet_quat = self.commands.command[:, VELOCITY], None, None
-        else:  # standing: the frame follows the feet
-            v_path = None
-            feet = v.site_xpos[:, self.foot_sites]
-            feet_quat = quat_mul(
-                v.xquat[:, self.foot_bodies], self.foot_site_quat.expand(self.num_envs, -1, -1)
-            )
-        torso_pos, torso_quat = v.qpos[:, 0:3], v.qpos[:, 3:7]
-        self.path_frame = pf.step_path_frame(
-            self.path_frame,
-            walking,
-            v_path,
-            feet,
-            feet_quat,
-            torso_pos,
-            torso_quat,
-            self.dt,
-            self.cfg.reference.path_frame,
-        )
+        """The gait phase and the path frame after the physics step, as the task kind moves
+        them (walking: the phase advances and the frame follows g_t's path velocity; standing:
+        the frame follows the feet)."""
+        kind = self.task_kind
+        self.phase = kind.next_phase(self.phase, self.dt, self.reference)
+        self.path_frame = kind.step_path_frame(self)
 
     def read_state(self) -> None:
-        v, acc = self.sim.views, self.sim.accum
-        pos, quat = v.qpos[:, 0:3], v.qpos[:, 3:7]
-        lin_w = v.qvel[:, 0:3]
-        ang_b = v.qvel[:, 3:6]  # MuJoCo's free joint: angular velocity in the body frame
-        ang_w = quat_apply(quat, ang_b)
-        rel = pf.torso_in_path_frame(self.path_frame, pos, quat, lin_w, ang_w)
-        qd = v.qvel[:, self.backbone_dof_ids]
-        lo, hi = self.cfg.thermal.clip
-        temperature = v.temperature
-        t_clip = temperature.clamp(lo, hi)
-        th = self.thermal_model
-        rate_clip = -th["alpha"] * (t_clip - th["T_ambient"]) + th["beta"] * acc.torque_sq_mean
-        feet = v.site_xpos[:, self.foot_sites]
-        self.state = RobotState(
-            torso_pos_w=pos,
-            torso_quat_w=quat,
-            torso_lin_vel_w=lin_w,
-            torso_ang_vel_w=ang_w,
-            torso_pos_p=rel["pos"],
-            torso_quat_p=rel["quat"],
-            torso_lin_vel_p=rel["lin_vel"],
-            torso_ang_vel_p=rel["ang_vel"],
-            torso_lin_vel_b=quat_apply_inverse(quat, lin_w),
-            torso_ang_vel_b=ang_b,
-            q=v.qpos[:, self.backbone_qpos],
-            qd=qd,
-            qdd=(qd - self._qd_prev) / self.dt,
-            torque_sq=acc.torque_sq_mean,
-            temperature=temperature,
-            temperature_clipped=t_clip,
-            temperature_rate_clipped=rate_clip,
-            foot_contact=acc.foot_contact.bool(),
-            foot_foot_contact=acc.foot_foot_contact.bool(),
-            foot_dvz_sq_clipped=acc.foot_dvz_sq_clipped,
-            foot_pos_w=feet,
-            foot_height=feet[..., 2] - self.terrain.height_at(feet[..., :2]),
-        )
-        self._qd_prev = qd.clone()
+        """The measured state of every world after a step (``self.state``, ``olaf.state``)."""
+        self.state = measure_state(self)
+        self.qd_previous = self.state.qd.clone()
 
     # -----------------------------------------------------------------------------------------
     # Resets.
@@ -532,11 +386,11 @@ class OlafEnv:
         """n next-episode draws: command and its hold, phase, path frame, reference, start."""
         dev = self.device
         command, hold = self.commands.draw(n)
-        phase = torch.rand(n, device=dev) if self.kind == "walk" else torch.zeros(n, device=dev)
+        phase = self.task_kind.start_phase(n, dev)
         yaw = W.uniform(n, (-torch.pi, torch.pi), dev)
         frame = torch.stack((torch.zeros_like(yaw),) * 2 + (yaw,), 1)
         ref = self.reference(frame, command, phase)
-        qpos, qvel = self._perturb_start(*self.reference_to_state(ref, frame))
+        qpos, qvel = perturb_start(self, *state_on_reference(self, ref, frame))
         return dict(command=command, hold=hold, phase=phase, frame=frame, ref=ref, qpos=qpos,
                     qvel=qvel)  # fmt: skip
 
@@ -573,8 +427,10 @@ class OlafEnv:
         self.actions.reset(sel, held)
         self.wrenches.reset(sel)
         self.events.reset_clocks(sel)
+        for manager in self._term_state:
+            manager.reset(sel)
         W.assign(self.episode_step, sel, 0)
-        W.assign(self._qd_prev, sel, qvel[:, self.backbone_dof_ids])
+        W.assign(self.qd_previous, sel, qvel[:, self.backbone_dof_ids])
         before = self.state  # None at construction
         self.read_state()
         # no substep has run since the reset cleared the simulator's contact flags: the start
@@ -603,40 +459,9 @@ class OlafEnv:
         saved)."""
         return self.sim.check()
 
-    def _perturb_start(self, qpos, qvel):
-        """Start around the reference, not exactly on it (``reset`` in the task config)."""
-        c, n = self.cfg.reset, qpos.shape[0]
-
-        def noise(k, amplitude):
-            return W.uniform((n, k), (-amplitude, amplitude), self.device)
-
-        qpos = qpos.clone()
-        qvel = qvel.clone()
-        qpos[:, self.backbone_qpos] += noise(self.num_actions, c.joint_pos_noise)
-        qvel[:, self.backbone_dof_ids] += noise(self.num_actions, c.joint_vel_noise)
-        qvel[:, 0:6] += noise(6, c.root_vel_noise)
-        lo, hi = self.joint_limits[:, 0], self.joint_limits[:, 1]
-        qpos[:, self.backbone_qpos] = torch.maximum(
-            torch.minimum(qpos[:, self.backbone_qpos], hi), lo
-        )
-        return qpos, qvel
-
     def reference_to_state(self, ref, frame) -> tuple[torch.Tensor, torch.Tensor]:
-        """MuJoCo qpos, qvel of the robot exactly on the reference (show joints at default)."""
-        n = frame.shape[0]
-        qpos = _stand_keyframe(self).repeat(n, 1)
-        qvel = torch.zeros(n, self.robot.model.nv, device=self.device)
-        quat_w = pf.quat_to_world(frame, ref.torso_quat)
-        qpos[:, 0:3] = pf.pos_to_world(frame, ref.torso_pos)
-        qpos[:, 0:3] += torch.stack(
-            (torch.zeros(n, device=self.device),) * 2 + (self.terrain.height_at(qpos[:, :2]),), 1
-        )
-        qpos[:, 3:7] = quat_w
-        qpos[:, self.backbone_qpos] = ref.joint_pos
-        qvel[:, 0:3] = pf.vec_to_world(frame, ref.torso_lin_vel)
-        qvel[:, 3:6] = quat_apply_inverse(quat_w, pf.vec_to_world(frame, ref.torso_ang_vel))
-        qvel[:, self.backbone_dof_ids] = ref.joint_vel
-        return qpos, qvel
+        """MuJoCo qpos, qvel of the robot exactly on the reference (``olaf.starts``)."""
+        return state_on_reference(self, ref, frame)
 
     # -----------------------------------------------------------------------------------------
 
@@ -675,19 +500,7 @@ class OlafEnv:
         pass
 
 
-def _stand_keyframe(env) -> torch.Tensor:
-    """The stand keyframe's qpos on the env's device, made once (a copy from the host inside the
-    step would be a sync). ``env``: an OlafEnv, or the runtime's view borrowing its methods."""
-    qpos = getattr(env, "_stand_qpos", None)
-    if qpos is None:
-        keyframe = env.robot.keyframe_qpos("stand")
-        qpos = env._stand_qpos = torch.tensor(keyframe, dtype=torch.float32, device=env.device)
-    return qpos
-
-
 def make_env(task: str | TaskCfg, overrides=(), **kwargs) -> OlafEnv:
-    from olaf.tasks import load_task
-
     cfg = task if isinstance(task, TaskCfg) else load_task(task, overrides)
     return OlafEnv(cfg, **kwargs)
 

@@ -19,6 +19,8 @@ import torch
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
+from olaf.env import make_env
+
 TASK_IDS = {"Olaf-Stand-v0": "olaf_stand", "Olaf-Walk-v0": "olaf_walk"}
 
 
@@ -33,7 +35,6 @@ class OlafVectorEnv(VectorEnv):
         overrides=(),
         torch_output: bool = False,
     ):
-        from olaf.env import make_env
 
         self.env = make_env(task, overrides, num_envs=num_envs, device=device, keep_final_obs=True)
         self.num_envs = self.env.num_envs

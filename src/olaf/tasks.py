@@ -15,6 +15,7 @@ from typing import Any, Literal
 
 from olaf.config import (
     ConfigError,
+    from_dict,
     load_config,
     require,
     require_at_least,
@@ -22,8 +23,10 @@ from olaf.config import (
     require_interval,
     require_positive,
 )
+from olaf.kinds import task_kind
 from olaf.paths import ENVS_DIR
 from olaf.reference.params import ReferenceParams, load_reference_params
+from olaf.task_migration import TASK_CONFIG_VERSION, migrate_task_config
 
 OPEN = {"open": True}
 
@@ -94,10 +97,9 @@ class CommandCfg:
     ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
     resample_s: tuple[float, float] = (3.0, 8.0)
     zero_probability: float = 0.0  # walking: share of commands that stand still (zero velocity)
-    # time constant (s) of the first-order filter from a resampled command to g_t (0: g_t jumps,
-    # as before the key existed: a saved run resumes with the commands it was trained on; the
-    # task files set 0.25, managers/command.py says why)
-    smoothing_s: float = 0.0
+    # time constant (s) of the first-order filter from a resampled command to g_t (0: g_t
+    # jumps; managers/command.py says why it does not)
+    smoothing_s: float = 0.25
 
     def __post_init__(self):
         for name, pair in self.ranges.items():
@@ -146,7 +148,7 @@ class TerrainCfg:
 
 @dataclass
 class SimCfg:
-    num_envs: int = 4096
+    num_envs: int = 8192  # the paper's, per GPU
     num_envs_cpu: int = 64  # used instead of num_envs when the device is the CPU
     device: str = "auto"  # auto: cuda if present, else cpu
     # physics: MuJoCo-Warp (batched kernels, the GPU's) or C MuJoCo (mujoco.rollout on CPU
@@ -211,8 +213,11 @@ class ResetCfg:
 
 @dataclass
 class TaskCfg:
+    # the schema's version (olaf.task_migration: how a stored older config is brought up to it)
+    version: int = TASK_CONFIG_VERSION
     name: str = ""
-    kind: Literal["stand", "walk"] = "walk"
+    # standing or walking (olaf.kinds): walk, stand, or "package.module:Class" for another
+    kind: str = "walk"
     episode_length_s: float = 20.0
     sim: SimCfg = field(default_factory=SimCfg)
     terrain: TerrainCfg = field(default_factory=TerrainCfg)
@@ -224,36 +229,23 @@ class TaskCfg:
     thermal: ThermalCfg = field(default_factory=ThermalCfg)
     observations: dict[str, ObsGroupCfg] = field(default_factory=dict)
     rewards: dict[str, TermCfg] = field(default_factory=dict)
-    # r_t = max(r_t, 0); envs/common.yaml turns it on and says why. Off here, so a run saved
-    # before the key existed resumes with the objective it was trained on.
+    # r_t = max(r_t, 0), not the paper's; envs/common.yaml says why it is off
     only_positive_rewards: bool = False
     terminations: dict[str, TerminationTermCfg] = field(default_factory=dict)
     events: dict[str, EventTermCfg] = field(default_factory=dict)
 
     def __post_init__(self):
         require_positive("episode_length_s", self.episode_length_s)
-        grid = self.reference.walk if self.kind == "walk" else self.reference.stand
-        for name, axis in REFERENCE_AXES[self.kind].items():
+        kind = task_kind(self.kind)
+        grid = kind.reference_grid(self.reference)
+        for name, axis in kind.reference_axes.items():
             if name in self.commands.ranges:
                 low, high = self.commands.ranges[name]
                 values = getattr(grid, axis)
                 inside = min(values) - 1e-9 <= low and high <= max(values) + 1e-9
-                where = f"reference.{self.kind}.{axis}"
+                where = f"reference.{kind.name}.{axis}"
                 expected = f"inside the reference grid [{min(values):g}, {max(values):g}] ({where})"
                 require(inside, f"commands.ranges.{name}", [low, high], expected)
-
-
-# Command dimensions that index the reference library's grid, and the grid axis of each: beyond
-# the grid the library clamps, so the reference would not follow the command.
-REFERENCE_AXES = {
-    "walk": {"vx": "vx", "vy": "vy", "yaw_rate": "yaw_rate"},
-    "stand": {
-        "torso_roll": "roll",
-        "torso_pitch": "pitch",
-        "torso_yaw": "yaw",
-        "torso_height": "height",
-    },
-}
 
 
 def available_tasks() -> list[str]:
@@ -265,6 +257,17 @@ def task_path(name: str):
     if not path.exists():
         raise ConfigError(f"unknown task {name!r}; available: {', '.join(available_tasks())}")
     return path
+
+
+def stored_task(stored: dict) -> TaskCfg:
+    """A task config stored by a checkpoint or an export, from any earlier version of the code
+    (``olaf.task_migration``); ConfigError if it does not fit."""
+    try:
+        return from_dict(TaskCfg, migrate_task_config(stored))
+    except ValueError as e:  # (ConfigError is one)
+        raise ConfigError(
+            f"task config stored in the checkpoint does not fit this code: {e}"
+        ) from None
 
 
 def load_task(name: str, overrides=()) -> TaskCfg:

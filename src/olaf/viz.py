@@ -23,6 +23,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from olaf.config import ConfigError
+from olaf.files import unique_path
+
 ROBOT_RGBA = (0.85, 0.88, 0.95, 1.0)  # snow white: Olaf
 GHOST_RGBA = (1.0, 0.55, 0.1, 0.35)
 
@@ -39,9 +42,6 @@ def recording_path(asked: str | Path | None, default: Path, option: str = "--out
     """Where a rerun recording goes: the path asked for with ``option`` (its folder made), or
     ``default`` numbered so as not to overwrite an earlier one. A path that cannot be one is a
     ConfigError naming the option."""
-    from olaf.config import ConfigError
-    from olaf.files import unique_path
-
     path = Path(asked) if asked else unique_path(default)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -83,7 +83,7 @@ def bench_worlds(robot, num_worlds: int, device: str, steps: int, warmup: int, u
     full_s = timed(sim, sim.step, steps)
     sim.check()  # raises if the run overflowed a buffer: the numbers would be meaningless
     solver = solver_load(sim)  # the contacts and solver iterations the full step paid for
-    from olaf.reference import bench_generator
+    from olaf.bench.generator import bench_generator
 
     # The reference generator runs once per policy step beside the simulator step (issue: it must
     # cost well under it); timed here at the same world count and device.

@@ -8,7 +8,7 @@ from olaf.config import count, finite, positive
 from olaf.eval import metrics
 from olaf.eval.common import Policy, Recorder, command_vector, rollout
 from olaf.rotations import quat_mul
-from olaf.terms.rewards import IMPACT_A_MAX, impact_reduction
+from olaf.terms.rewards import IMPACT_A_MAX, ImpactReduction
 
 
 def walk_run(policy: Policy, args, seconds: float, reference_poses: bool = False) -> dict:
@@ -19,12 +19,12 @@ def walk_run(policy: Policy, args, seconds: float, reference_poses: bool = False
         raise ValueError(f"{policy.path} is a {policy.kind} policy; this experiment walks")
     env = policy.make_env(args.worlds, args.device, seconds=seconds, seed=args.seed)
     g = command_vector(env, vx=args.vx, vy=args.vy, yaw_rate=args.yaw_rate)
-    # Saturate as the impact reward does, by its own setup, also where its weight is 0 (the
-    # reward manager then never ran it), so both arms of the impact experiment report what the
-    # reward sees on the same scale.
+    # Saturate as the impact reward does, by building it, also where its weight is 0 (the
+    # reward manager then never built it), so both arms of the impact experiment report what
+    # the reward sees on the same scale.
     term = policy.cfg.rewards.get("impact_reduction")
     impact = {"a_max": IMPACT_A_MAX, **(term.params if term is not None else {})}
-    impact_reduction.setup(env, **impact)
+    ImpactReduction(env, **impact)
     rec = Recorder()
     site_quat = env.foot_site_quat
 

@@ -122,14 +122,14 @@ def build_model(cfg, robot, pitch: float, max_offset: float = 0.7, step: float =
     """What the trade needs from a task config and the robot."""
     import inspect
 
-    from olaf.terms.rewards import neck_temperature
+    from olaf.terms.rewards import temperature_barrier
 
     rewards = cfg.rewards
     term = rewards["neck_temperature"]
     # The term's own defaults where the task does not set them.
     params = {
         k: v.default
-        for k, v in inspect.signature(neck_temperature).parameters.items()
+        for k, v in inspect.signature(temperature_barrier).parameters.items()
         if v.default is not inspect.Parameter.empty
     } | dict(term.params)
     neck = robot.actuator_params("neck")

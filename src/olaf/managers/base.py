@@ -1,39 +1,163 @@
-"""What the managers share: finding a term's function by name, binding its parameters."""
+"""What the managers share: finding a term by name, binding and checking its parameters.
+
+A term is a function ``fn(env, [env_ids,] **params)`` or a class built once per task as
+``cls(env, **params)`` whose instances are called like the function (``term(env, [env_ids])``)
+and may have ``reset(env_ids)`` for state kept per world. A config entry names it by
+``func``: a name in the manager's own term module (``olaf.terms.rewards`` for rewards, ...; a
+class ``ImpactReduction`` is named ``impact_reduction``), or ``"package.module:name"`` for a
+term that lives anywhere else. Without ``func`` the entry's own name is the term's name.
+
+Parameters are checked against the signature when the task is built: an unknown one, or a
+required one not given, is a ConfigError naming the term. A parameter annotated ``JointIds``
+takes a joint selection in the config (a group such as ``legs``, a list of joint names, or a
+regular expression over them, ``olaf.terms.selection``) and the term receives the backbone
+indices it selects.
+"""
 
 from __future__ import annotations
 
+import importlib
 import inspect
+import re
+import typing
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from types import ModuleType
+from typing import Any
 
 from olaf.config import ConfigError
+from olaf.terms.selection import JOINT_SELECTION, select_joints
 
 
-def public_functions(module: ModuleType) -> dict[str, Callable]:
-    """The term functions a module offers: its public functions taking ``env`` first."""
-    out = {}
-    for name, fn in vars(module).items():
-        if name.startswith("_") or not inspect.isfunction(fn) or fn.__module__ != module.__name__:
+def snake_case(name: str) -> str:
+    """``ImpactReduction`` -> ``impact_reduction``: how a class term is named in a config."""
+    return re.sub(r"(?<!^)(?=[A-Z])", "_", name).lower()
+
+
+def _takes_env_first(fn: Callable) -> bool:
+    params = list(inspect.signature(fn).parameters)
+    return bool(params) and params[0] == "env"
+
+
+def public_terms(module: ModuleType) -> dict[str, Callable | type]:
+    """The terms a module offers: its public functions taking ``env`` first, and its public
+    classes built from ``env`` and called on it (named in snake case)."""
+    out: dict[str, Callable | type] = {}
+    for name, obj in vars(module).items():
+        if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:
             continue
-        params = list(inspect.signature(fn).parameters)
-        if params and params[0] == "env":
-            out[name] = fn
+        if inspect.isfunction(obj) and _takes_env_first(obj):
+            out[name] = obj
+        elif inspect.isclass(obj) and callable(obj) and "__call__" in vars(obj):
+            if _init_takes_env(obj):
+                out[snake_case(name)] = obj
     return out
 
 
-def resolve_term(module: ModuleType, kind: str, name: str, func: str, params: dict) -> Callable:
-    """The function for a config entry, with its parameters checked against its signature."""
-    known = public_functions(module)
+def _init_takes_env(cls: type) -> bool:
+    params = list(inspect.signature(cls.__init__).parameters)
+    return len(params) >= 2 and params[1] == "env"
+
+
+def _import_term(kind: str, name: str, spec: str) -> Callable | type:
+    module_name, _, attr = spec.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as e:
+        raise ConfigError(f"{kind} term {name!r}: cannot import {module_name!r} ({e})") from None
+    obj = getattr(module, attr, None)
+    if obj is None or not callable(obj):
+        raise ConfigError(f"{kind} term {name!r}: {module_name!r} has no term {attr!r}")
+    return obj
+
+
+def find_term(module: ModuleType, kind: str, name: str, func: str) -> Callable | type:
+    """The function or class a config entry names (see the module docstring)."""
     key = func or name
+    if ":" in key:
+        return _import_term(kind, name, key)
+    known = public_terms(module)
     if key not in known:
         raise ConfigError(f"unknown {kind} term {key!r}; known: {', '.join(sorted(known))}")
-    fn = known[key]
-    sig = inspect.signature(fn)
-    accepted = [p for p in list(sig.parameters)[1:]]
+    return known[key]
+
+
+def _signature(obj: Callable | type, leading: int) -> tuple[list[inspect.Parameter], dict]:
+    """The parameters a config may set (after ``env`` and ``leading`` more), with their
+    annotations resolved (the term modules use postponed annotations)."""
+    fn = obj.__init__ if inspect.isclass(obj) else obj
+    skip = (2 if inspect.isclass(obj) else 1) + (0 if inspect.isclass(obj) else leading)
+    try:
+        hints = typing.get_type_hints(fn, include_extras=True)
+    except Exception:  # a term annotated with names its module cannot resolve: no selections
+        hints = {}
+    params = list(inspect.signature(fn).parameters.values())[skip:]
+    return [p for p in params if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)], hints
+
+
+def _is_joint_selection(annotation: Any) -> bool:
+    return JOINT_SELECTION in getattr(annotation, "__metadata__", ())
+
+
+def bind_params(obj, kind: str, name: str, params: dict, env, leading: int = 0) -> dict:
+    """The term's keyword arguments: ``params`` checked against its signature, joint
+    selections (given or defaulted) resolved to index tensors on the env's device."""
+    accepted, hints = _signature(obj, leading)
+    names = [p.name for p in accepted]
     for p in params:
-        if p not in accepted:
-            raise ConfigError(
-                f"{kind} term {name!r}: unknown parameter {p!r} "
-                f"(accepts: {', '.join(accepted) or 'none'})"
-            )
-    return fn
+        if p not in names:
+            accepts = ", ".join(names) or "none"
+            raise ConfigError(f"{kind} term {name!r}: unknown parameter {p!r} (accepts: {accepts})")
+    bound = dict(params)
+    for p in accepted:
+        if p.name not in bound and p.default is inspect.Parameter.empty:
+            raise ConfigError(f"{kind} term {name!r}: parameter {p.name!r} is required")
+        if _is_joint_selection(hints.get(p.name)):
+            value = bound.get(p.name, p.default)
+            where = f"{kind} term {name!r}, parameter {p.name!r}"
+            bound[p.name] = select_joints(env.robot, value, env.device, where)
+    return bound
+
+
+@dataclass
+class Term:
+    """A term bound to its parameters: ``term(env, *args)`` evaluates it."""
+
+    name: str
+    fn: Callable
+    params: dict = field(default_factory=dict)
+
+    def __call__(self, env, *args):
+        return self.fn(env, *args, **self.params)
+
+    @property
+    def stateful(self) -> bool:
+        return callable(getattr(self.fn, "reset", None))
+
+    def reset(self, env_ids) -> None:
+        reset = getattr(self.fn, "reset", None)
+        if reset is not None:
+            reset(env_ids)
+
+
+def resolve_term(
+    module: ModuleType,
+    kind: str,
+    name: str,
+    func: str,
+    params: dict,
+    env,
+    leading: int = 0,
+    build: bool = True,
+) -> Term | None:
+    """A config entry as a ready term: found, its parameters checked and bound, a class term
+    built (once, for this env). ``leading``: positional arguments after ``env`` that the
+    manager passes (events: the selected worlds). ``build=False``: checked only (a term the
+    config switches off is still a known term with valid parameters), None returned."""
+    obj = find_term(module, kind, name, func)
+    bound = bind_params(obj, kind, name, params, env, leading)
+    if not build:
+        return None
+    if inspect.isclass(obj):
+        return Term(name, obj(env, **bound))
+    return Term(name, obj, bound)

@@ -15,32 +15,22 @@ import torch
 
 from olaf import worlds as W
 from olaf.config import ConfigError
+from olaf.kinds import TaskKind, Walk
 
-# g_t's layout per policy. Standing: neck targets, torso orientation (roll, pitch, yaw relative
-# to the path frame), torso height. Walking: neck targets, path velocity (in the path frame).
-COMMAND_NAMES = {
-    "stand": (
-        "neck_pitch",
-        "neck_yaw",
-        "neck_roll",
-        "torso_roll",
-        "torso_pitch",
-        "torso_yaw",
-        "torso_height",
-    ),
-    "walk": ("neck_pitch", "neck_yaw", "neck_roll", "vx", "vy", "yaw_rate"),
-}
-VELOCITY = slice(3, 6)  # walking: where the path velocity sits in g
+# g_t's layout per policy (olaf.kinds). Standing: neck targets, torso orientation (roll,
+# pitch, yaw relative to the path frame), torso height. Walking: neck targets, path velocity
+# (in the path frame).
+VELOCITY = Walk.velocity  # walking: where the path velocity sits in g
 
 
 class CommandManager:
-    def __init__(self, cfg, kind: str, num_envs: int, device):
-        names = COMMAND_NAMES[kind]
+    def __init__(self, cfg, kind: TaskKind, num_envs: int, device):
+        names = kind.command_names
         missing = [n for n in names if n not in cfg.ranges]
         extra = [n for n in cfg.ranges if n not in names]
         if missing or extra:
             raise ConfigError(
-                f"commands.ranges for a {kind} task needs exactly {list(names)}"
+                f"commands.ranges for a {kind.name} task needs exactly {list(names)}"
                 f"{'; missing ' + str(missing) if missing else ''}"
                 f"{'; unknown ' + str(extra) if extra else ''}"
             )
@@ -57,12 +47,10 @@ class CommandManager:
         return len(self.names)
 
     def draw(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """n fresh commands, uniform over the ranges (zero velocity with zero_probability), and
-        their hold times."""
+        """n fresh commands, uniform over the ranges and shaped by the task kind (walking: zero
+        velocity with zero_probability), and their hold times."""
         g = self.low + (self.high - self.low) * torch.rand(n, self.dim, device=self.device)
-        if self.kind == "walk" and self.cfg.zero_probability > 0:
-            still = torch.rand(n, device=self.device) < self.cfg.zero_probability
-            g[:, VELOCITY] = torch.where(still[:, None], 0.0, g[:, VELOCITY])
+        g = self.kind.shape_commands(g, self.cfg)
         return g, W.uniform(n, self.cfg.resample_s, self.device)
 
     def sample(self, env_ids: torch.Tensor) -> None:

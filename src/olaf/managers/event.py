@@ -15,9 +15,11 @@ class EventManager:
         self._terms = {"startup": [], "reset": [], "interval": []}
         self._first = []  # per interval term: the range of its first event after a reset
         for name, t in cfg.items():
-            fn = resolve_term(event_terms, "event", name, t.func, t.params)
-            if t.enabled:
-                self._terms[t.mode].append((name, fn, dict(t.params), t.interval_s))
+            term = resolve_term(
+                event_terms, "event", name, t.func, t.params, env, leading=1, build=t.enabled
+            )
+            if term is not None:
+                self._terms[t.mode].append((term, t.interval_s))
                 if t.mode == "interval":
                     self._first.append((0.0, t.interval_s[1]) if t.reset_phase else t.interval_s)
         n = env.num_envs
@@ -33,19 +35,19 @@ class EventManager:
             raise ValueError("interval events run through step(dt)")
         if W.count(env_ids) == 0:
             return
-        for _, fn, params, _ in self._terms[mode]:
-            fn(self.env, env_ids, **params)
+        for term, _ in self._terms[mode]:
+            term(self.env, env_ids)
 
     def step(self, dt: float) -> None:
         """Advance the interval clocks; fire the events that are due, world by world.
 
         By mask: the event's values are drawn for every world and land where the clock ran
         out, and those clocks are redrawn; no host synchronisation (no nonzero of the due set)."""
-        for i, (_, fn, params, interval) in enumerate(self._terms["interval"]):
+        for i, (term, interval) in enumerate(self._terms["interval"]):
             t = self._time_left[i]
             t -= dt
             due = t <= 0
-            fn(self.env, due, **params)
+            term(self.env, due)
             W.assign(t, due, self._draw(t.shape[0], interval))
 
     def reset_clocks(self, env_ids: torch.Tensor) -> None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import torch
 
 from olaf import worlds as W
-from olaf.managers.base import resolve_term
+from olaf.managers.base import Term, resolve_term
 from olaf.terms import rewards as reward_terms
 
 
@@ -22,17 +22,18 @@ class RewardManager:
         self.dt = env.dt
         self.names: list[str] = []
         self.weights: list[float] = []
-        self._terms = []
+        self._terms: list[Term] = []
         for name, term in cfg.items():
-            fn = resolve_term(reward_terms, "reward", name, term.func, term.params)
-            if term.weight == 0.0:
+            used = term.weight != 0.0
+            bound = resolve_term(
+                reward_terms, "reward", name, term.func, term.params, env, build=used
+            )
+            if bound is None:
                 continue
-            setup = getattr(fn, "setup", None)
-            if setup is not None:
-                setup(env, **term.params)
             self.names.append(name)
             self.weights.append(float(term.weight))
-            self._terms.append((fn, dict(term.params)))
+            self._terms.append(bound)
+        self._stateful = [t for t in self._terms if t.stateful]
         n = env.num_envs
         self._weights = torch.tensor(self.weights, device=env.device) * self.dt
         self.episode_sums = torch.zeros(n, len(self.names), device=env.device)
@@ -43,7 +44,7 @@ class RewardManager:
         env = self.env
         # one stacking kernel into the kept buffer, not a column copy per term
         if self._terms:  # (every weight 0 leaves none)
-            terms = [fn(env, **params) for fn, params in self._terms]
+            terms = [term(env) for term in self._terms]
             torch.stack(terms, dim=1, out=self.last_terms)
         if valid is not None:
             self.last_terms.copy_(torch.where(valid[:, None], self.last_terms, 0.0))
@@ -62,5 +63,8 @@ class RewardManager:
         return [f"Episode_Reward/{n}" for n in self.names]
 
     def reset(self, env_ids: torch.Tensor) -> None:
-        """Zero the episode sums of a selection of worlds (indices or a bool mask)."""
+        """Zero the episode sums of a selection of worlds (indices or a bool mask), and the
+        state of the terms that keep some."""
         W.assign(self.episode_sums, env_ids, 0.0)
+        for term in self._stateful:
+            term.reset(env_ids)

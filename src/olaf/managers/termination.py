@@ -13,8 +13,8 @@ class TerminationManager:
         self.env = env
         self._terms = []
         for name, t in cfg.items():
-            fn = resolve_term(termination_terms, "termination", name, t.func, t.params)
-            self._terms.append((name, fn, dict(t.params), t.time_out))
+            term = resolve_term(termination_terms, "termination", name, t.func, t.params, env)
+            self._terms.append((name, term, t.time_out))
         self.names = [n for n, *_ in self._terms]
         self.last = {
             n: torch.zeros(env.num_envs, dtype=torch.bool, device=env.device) for n in self.names
@@ -26,8 +26,8 @@ class TerminationManager:
         n, dev = self.env.num_envs, self.env.device
         terminated = torch.zeros(n, dtype=torch.bool, device=dev)
         truncated = torch.zeros(n, dtype=torch.bool, device=dev)
-        for name, fn, params, is_time_out in self._terms:
-            hit = fn(self.env, **params)
+        for name, term, is_time_out in self._terms:
+            hit = term(self.env)
             self.last[name] = hit
             if is_time_out:
                 truncated |= hit
@@ -37,6 +37,12 @@ class TerminationManager:
         truncated &= ~terminated
         self.terminated = terminated
         return terminated, truncated
+
+    def reset(self, env_ids) -> None:
+        """The state of the terms that keep some, for a selection of worlds."""
+        for _, term, _ in self._terms:
+            if term.stateful:
+                term.reset(env_ids)
 
     def episode_flags(self) -> torch.Tensor:
         """(num_envs, terms) float: which terms hit this step (``Episode_Termination/<term>``,

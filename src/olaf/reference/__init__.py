@@ -13,8 +13,6 @@ from olaf.reference.generator import (
     Reference,
     StandGenerator,
     WalkGenerator,
-    bench_generator,
-    build_generator,
 )
 from olaf.reference.library import (
     GeneratorError,
@@ -35,8 +33,6 @@ __all__ = [
     "ReferenceParams",
     "StandGenerator",
     "WalkGenerator",
-    "bench_generator",
-    "build_generator",
     "build_library",
     "cache_file",
     "load_library",

@@ -7,14 +7,12 @@ gait phase, which wraps), then path-frame alignment. Works on any device; no loo
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, fields
 
 import torch
 
 from olaf.reference import path_frame as pf
-from olaf.reference.library import STAND_FIELDS, WALK_FIELDS, ReferenceLibrary, load_library
-from olaf.reference.params import ReferenceParams
+from olaf.reference.library import STAND_FIELDS, WALK_FIELDS, ReferenceLibrary
 from olaf.rotations import quat_conj, quat_mul, quat_normalize
 
 NECK = slice(0, 3)  # g_t starts with the neck targets (pitch, yaw, roll) for both policies
@@ -290,63 +288,3 @@ class StandGenerator(_Generator):
         return self._assemble(
             path_frame, v, self.cols, g, moving=False, g_rate=g_rate, v_rate=v_rate
         )
-
-
-def build_generator(
-    robot,
-    kind: str,
-    params: ReferenceParams | None = None,
-    device="cpu",
-    cache_dir=None,
-    progress: bool = True,
-    library: ReferenceLibrary | None = None,
-):
-    """The generator for a task kind ('walk' or 'stand'); builds or loads the cached library."""
-    lib = library or load_library(robot, params, cache_dir=cache_dir, progress=progress)
-    if kind == "walk":
-        return WalkGenerator(lib, robot, device)
-    if kind == "stand":
-        return StandGenerator(lib, robot, device)
-    raise ValueError(f"unknown reference kind {kind!r} (expected 'walk' or 'stand')")
-
-
-def bench_generator(
-    n: int = 8192, kind: str = "walk", device=None, repeats: int = 50, generator=None
-) -> dict:
-    """Time one evaluation of f for n worlds (random inputs over the full ranges).
-
-    Returns {"seconds": median seconds per call, "min_seconds", "n", "kind", "device"}; CUDA
-    is synchronised around every call."""
-    from olaf.robot import load_robot
-
-    device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
-    gen = generator or build_generator(load_robot(), kind, device=device)
-    rng = gen.command_ranges
-    lo = torch.tensor([rng[k][0] for k in gen.command_names], device=device)
-    hi = torch.tensor([rng[k][1] for k in gen.command_names], device=device)
-    gen_ = torch.Generator(device=device).manual_seed(0)
-    g = lo + (hi - lo) * torch.rand(n, len(lo), device=device, generator=gen_)
-    frame = torch.rand(n, 3, device=device, generator=gen_)
-    phase = torch.rand(n, device=device, generator=gen_)
-
-    def sync():
-        if device.type == "cuda":
-            torch.cuda.synchronize(device)
-
-    for _ in range(3):
-        gen(frame, g, phase)
-    sync()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        gen(frame, g, phase)
-        sync()
-        times.append(time.perf_counter() - t0)
-    times.sort()
-    return {
-        "seconds": times[len(times) // 2],  # median: robust to a busy machine
-        "min_seconds": times[0],
-        "n": n,
-        "kind": kind,
-        "device": str(device),
-    }

@@ -17,9 +17,10 @@ from pathlib import Path
 
 import torch
 
-from olaf.config import ConfigError, apply_overrides, from_dict, parse_override
+from olaf.config import apply_overrides, parse_override, to_dict
 from olaf.files import atomic_path
 from olaf.paths import POLICY_DIR, SOURCE_TREE
+from olaf.tasks import available_tasks, stored_task
 
 CHECKPOINT = re.compile(r"model_(\d+)\.pt$")
 FORMAT = "olaf-rl-checkpoint-1"
@@ -60,8 +61,6 @@ def code_revision() -> str:
 
 def checkpoint_infos(env, task_cfg, train_cfg) -> dict:
     """What a checkpoint says about itself (all plain data, JSON-serializable)."""
-    from olaf.config import to_dict
-
     robot = env.robot
     params = robot.actuator_params("backbone")
     layout = obs_layout(env)
@@ -114,8 +113,6 @@ def resolve_checkpoint(path: str | Path) -> Path:
     # without checkpoints, e.g. runs/<task> itself when run from runs/, does not count)
     here = p.is_file() or (p.is_dir() and newest_checkpoint(p) is not None)
     if not here and not p.suffix and len(p.parts) == 1:
-        from olaf.tasks import available_tasks
-
         if str(path) in available_tasks():
             shipped = POLICY_DIR / f"{path}.pt"
             if not shipped.exists():
@@ -228,8 +225,6 @@ def fmt(term) -> str:
 
 def task_config(data: dict, overrides: list[str]):
     """The trained task config with play's overrides (``task=`` must name the trained task)."""
-    from olaf.tasks import TaskCfg
-
     infos, task_ov = data["infos"], []
     for item in overrides:
         key, value = parse_override(item)
@@ -240,13 +235,7 @@ def task_config(data: dict, overrides: list[str]):
                 )
         else:
             task_ov.append(item)
-    try:
-        cfg = from_dict(TaskCfg, infos["config"]["task"])
-    except ConfigError as e:
-        raise ConfigError(
-            f"task config stored in the checkpoint does not fit this code: {e}"
-        ) from None
-    return apply_overrides(cfg, task_ov)
+    return apply_overrides(stored_task(infos["config"]["task"]), task_ov)
 
 
 def is_shipped(data: dict) -> bool:

@@ -21,7 +21,9 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from olaf.config import from_dict
 from olaf.files import atomic_path, make_dir, write_text
+from olaf.train_cfg import TrainCfg, rsl_rl_dict
 
 METADATA_FILE = "metadata.json"
 
@@ -30,8 +32,6 @@ def make_actor(obs, train_cfg, num_actions: int):
     """rsl-rl's actor for observations ``obs`` (TensorDict with a ``policy`` group)."""
     from rsl_rl.models import MLPModel
 
-    from olaf.train_cfg import rsl_rl_dict
-
     cfg = dict(rsl_rl_dict(train_cfg)["actor"])
     cfg.pop("class_name")
     return MLPModel(obs, {"actor": ["policy"]}, "actor", num_actions, **cfg)
@@ -39,9 +39,6 @@ def make_actor(obs, train_cfg, num_actions: int):
 
 def load_actor(data: dict, obs, num_actions: int):
     """The actor of a checkpoint dict, its weights loaded, for observations ``obs``."""
-    from olaf.config import from_dict
-    from olaf.train_cfg import TrainCfg
-
     train_cfg = from_dict(TrainCfg, data["infos"]["config"]["train"])
     actor = make_actor(obs, train_cfg, num_actions)
     actor.load_state_dict(data["actor_state_dict"])

@@ -28,6 +28,8 @@ from olaf.config import (
     parse_cli,
     positive,
 )
+from olaf.env import OlafEnv
+from olaf.eval.common import eval_task
 from olaf.files import WriteError, as_write_error, make_dir
 from olaf.managers.command import sweep_command
 from olaf.reference.library import GeneratorError
@@ -40,7 +42,10 @@ from olaf.rl.checkpoint import (
     run_dir_of,
     task_config,
 )
-from olaf.rl.export import load_actor
+from olaf.rl.export import export_policy, load_actor, read_torchscript
+from olaf.rl.runner import resolve_device
+from olaf.runtime.__main__ import main as runtime_main
+from olaf.viz import GHOST_RGBA, ReferenceKinematics, RerunLog, recording_path
 
 
 def parse_args(argv: list[str]):
@@ -110,19 +115,14 @@ def main(argv: list[str]) -> int:
         # its exports are shipped beside it, and nothing is written into the repository
         run_dir = make_dir(Path("runs") / "play")
         args.no_export = args.no_export or not args.export_only
-    from olaf.rl.runner import resolve_device
 
     device = resolve_device(args.device)
     cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, device=device))
     if not args.disturb:
-        from olaf.eval.common import eval_task
-
         # episodes outlast any play, as in the evaluation (a fall still restarts the world)
         cfg = eval_task(cfg, seconds=args.seconds or 600.0, device=device, seed=cfg.sim.seed)
 
     from tensordict import TensorDict
-
-    from olaf.env import OlafEnv
 
     env = OlafEnv(cfg, num_envs=args.worlds, device=device)
     check_compatible(ckpt, data, cfg.name, obs_layout(env), env.num_actions)
@@ -148,8 +148,6 @@ def main(argv: list[str]) -> int:
 
     log = None
     if not args.no_rerun:
-        from olaf.viz import recording_path
-
         out = recording_path(args.out, run_dir / f"play_{ckpt.stem}.rrd")
         log = PlayLog(env, out, spawn=args.spawn)
 
@@ -219,8 +217,6 @@ class PlayLog:
     BLOCK_STEPS = 250  # 5 s per block: the viewer (--spawn) follows closely, files stay small
 
     def __init__(self, env, path, spawn: bool):
-        from olaf.viz import GHOST_RGBA, ReferenceKinematics, RerunLog
-
         self.path = path
         self.viz = RerunLog(env.robot.model, path=path, spawn=spawn)
         self.kin = ReferenceKinematics(env.robot.model)
@@ -290,8 +286,6 @@ class PlayLog:
 
 def export_and_check(actor, infos: dict, out_dir: Path, obs: torch.Tensor) -> None:
     """Export, then run both files on ``obs`` and compare with the torch actor."""
-    from olaf.rl.export import export_policy, read_torchscript
-
     files = export_policy(actor, infos, out_dir)
     with torch.no_grad():
         expected = _actor_mean(actor, obs)
@@ -322,7 +316,6 @@ def run_in_runtime(argv: list[str]) -> int:
     deployment loop (C MuJoCo, one world, the animation engine; ``python -m olaf.runtime``)."""
     i = argv.index("--runtime")
     ours, runtime_args = argv[:i], argv[i + 1 :]
-    from olaf.runtime.__main__ import main as runtime_main
 
     ckpt, data = load_checkpoint(parse_args(ours)[0].checkpoint)
     if is_shipped(data):  # its ONNX export lies beside it

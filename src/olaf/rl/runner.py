@@ -11,6 +11,11 @@ What changes against the stock runner, and why:
   iteration callback, instead of inside the environment step (train.py builds the environment
   with ``health_check_every=0``): an overflow is caught at the end of the iteration it happened
   in, after that iteration's update and before it is logged or saved.
+
+This module is the one place that knows rsl-rl beyond its public API (``OnPolicyRunner(env,
+cfg, log_dir, device)``, ``learn``, ``alg.save`` / ``load`` / ``get_policy``, the ``Logger``
+constructor): ``RSL_RL_INTERNALS`` lists each other name it uses and why, and
+tests/test_rsl_rl_adapter.py fails, naming the moved one, on an rsl-rl release that moves any.
 """
 
 from __future__ import annotations
@@ -32,8 +37,33 @@ import torch.distributed as dist
 from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
+from olaf.config import ConfigError
+from olaf.paths import SOURCE_TREE
 from olaf.rl.checkpoint import recorded_env_steps, save_atomic
 from olaf.train_cfg import TrainCfg, rsl_rl_dict
+
+# (class, attribute) of rsl-rl 6.1 -> why this module needs it
+RSL_RL_INTERNALS: dict[tuple[str, str], str] = {
+    ("OnPolicyRunner", "_configure_multi_gpu"): "overridden: CPU (gloo) multi-process runs, and "
+    "a process group that train.py joined before the runner exists",
+    ("OnPolicyRunner", "is_distributed"): "set by the override, as rsl-rl's own sets it",
+    ("OnPolicyRunner", "gpu_world_size"): "set by the override; steps per iteration",
+    ("OnPolicyRunner", "gpu_global_rank"): "set by the override; the saving rank",
+    ("OnPolicyRunner", "gpu_local_rank"): "set by the override",
+    ("OnPolicyRunner", "iteration_callbacks"): "the health check and the checkpoint schedule "
+    "after each iteration",
+    ("OnPolicyRunner", "current_learning_iteration"): "checkpoint numbers and resume",
+    ("OnPolicyRunner", "logger"): "replaced by OlafLogger",
+    ("Logger", "init_logging_writer"): "extended: its console output to train.log, and "
+    "TensorBoard's purge_step on a resume",
+    ("Logger", "writer"): "reopened with purge_step; closed when training stops",
+    ("Logger", "log_dir"): "where the reopened writer writes",
+    ("Logger", "ep_extras"): "the episode metrics of the progress line",
+    ("Logger", "step_buffers"): "the mean return of the progress line",
+    ("Logger", "length_buffer"): "the mean episode length of the progress line",
+    ("Logger", "tot_time"): "the progress line's ETA",
+    ("Logger", "git_status_repos"): "the diff of this repository, not rsl-rl's, kept in the run",
+}
 
 
 class StopTraining(Exception):
@@ -58,12 +88,8 @@ def resolve_device(device: str) -> str:
     if device == "auto":
         return "cuda:0" if torch.cuda.is_available() else "cpu"
     if device.startswith("cuda") and not torch.cuda.is_available():
-        from olaf.config import ConfigError
-
         raise ConfigError(f"device={device} but no CUDA GPU is visible (use device=cpu or auto)")
     if device != "cpu" and not device.startswith("cuda"):
-        from olaf.config import ConfigError
-
         raise ConfigError(f"device={device}: expected auto, cpu, cuda or cuda:<index>")
     return device
 
@@ -99,7 +125,7 @@ class OlafLogger(Logger):
         self.log_file = log_file
         self.task = task
 
-    def _to_file(self, text: str) -> None:
+    def to_file(self, text: str) -> None:
         if self.log_file is not None and text:
             with open(self.log_file, "a") as f:
                 f.write(text)
@@ -110,7 +136,7 @@ class OlafLogger(Logger):
         buf = io.StringIO()
         with contextlib.redirect_stdout(buf):
             super().init_logging_writer()
-        self._to_file(buf.getvalue())
+        self.to_file(buf.getvalue())
         from torch.utils.tensorboard import SummaryWriter
 
         if self.purge_step is not None and isinstance(self.writer, SummaryWriter):
@@ -131,7 +157,7 @@ class OlafLogger(Logger):
                 super().log(
                     it, start_it, total_it, collect_time, learn_time, loss_dict, stats_dict, **kw
                 )
-            self._to_file(buf.getvalue())
+            self.to_file(buf.getvalue())
             steps = self.cfg["num_steps_per_env"] * self.num_envs * self.gpu_world_size
             rewards = self.step_buffers.get("Training/mean_reward")
             done = it + 1 - start_it
@@ -247,10 +273,8 @@ class OlafRunner(OnPolicyRunner):
             log_file=log_file,
             task=infos.get("task", ""),
         )
-        self.logger._to_file(buf.getvalue())
+        self.logger.to_file(buf.getvalue())
         self.iteration_callbacks += [check_simulator_health, save_on_schedule]
-        from olaf.paths import SOURCE_TREE
-
         # The run keeps the diff of the code it ran (rsl-rl's own install is no repository of
         # ours; an installed wheel has none).
         self.logger.git_status_repos = [str(SOURCE_TREE)] if SOURCE_TREE is not None else []

@@ -34,6 +34,8 @@ from olaf.rl.checkpoint import (
     run_dir_of,
     save_atomic,
 )
+from olaf.rl.export import actor_from_checkpoint
+from olaf.rl.play import export_and_check
 
 CURVE_TAGS = {  # tensorboard tag -> name in the curve file
     "Training/mean_reward": "mean_return",
@@ -131,9 +133,6 @@ def ship(
     shipped["infos"] = {**infos, "training": record}
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {"policy": save_atomic(shipped, out_dir / f"{task}.pt")}
-
-    from olaf.rl.export import actor_from_checkpoint
-    from olaf.rl.play import export_and_check
 
     actor, obs = actor_from_checkpoint(shipped)
     tmp = out_dir / f".{task}_export"

@@ -27,7 +27,9 @@ from olaf.config import (
     save_yaml,
     to_dict,
 )
+from olaf.env import OlafEnv
 from olaf.files import WriteError, as_write_error, make_dir
+from olaf.paths import SOURCE_TREE
 from olaf.reference.library import GeneratorError
 from olaf.rl.checkpoint import (
     CheckpointError,
@@ -37,6 +39,9 @@ from olaf.rl.checkpoint import (
     newest_checkpoint,
     run_dir_of,
 )
+from olaf.rl.pretrain import pretrain_on_reference
+from olaf.rl.runner import OlafRunner, init_distributed, iterations_logged
+from olaf.rl.vecenv import OlafVecEnv
 from olaf.tasks import TaskCfg, available_tasks, load_task
 from olaf.train_cfg import GPU_MAX_ITERATIONS, TrainCfg, max_iterations
 
@@ -106,14 +111,10 @@ def on_this_machine(cfg: TrainCfg | TaskCfg) -> TrainCfg | TaskCfg:
 
 def train_command() -> str:
     """How this user starts training: the script in a checkout, the console script otherwise."""
-    from olaf.paths import SOURCE_TREE
-
     return "python train.py" if SOURCE_TREE is not None else "olaf-train"
 
 
 def play_command() -> str:
-    from olaf.paths import SOURCE_TREE
-
     return "python play.py" if SOURCE_TREE is not None else "olaf-play"
 
 
@@ -171,10 +172,6 @@ def main(argv: list[str]) -> int:
             return 0
 
     import torch
-
-    from olaf.env import OlafEnv
-    from olaf.rl.runner import OlafRunner, init_distributed, iterations_logged
-    from olaf.rl.vecenv import OlafVecEnv
 
     dist_info, device = init_distributed(train.device)
     main_rank = dist_info.is_main
@@ -242,8 +239,6 @@ def main(argv: list[str]) -> int:
                     "them from the curves"
                 )
     elif train.pretrain.enabled:
-        from olaf.rl.pretrain import pretrain_on_reference
-
         stats = pretrain_on_reference(runner, train.pretrain, task_cfg.name, verbose=main_rank)
         if main_rank:
             print(stats.line(task_cfg.name), flush=True)

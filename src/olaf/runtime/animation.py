@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from olaf.managers.command import COMMAND_NAMES
+from olaf.kinds import COMMAND_NAMES
 from olaf.paths import ROBOTS_DIR
 from olaf.robot import GROUPS
 

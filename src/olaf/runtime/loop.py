@@ -27,9 +27,7 @@ import numpy as np
 import torch
 
 from olaf.actuators import MujocoActuators
-from olaf.config import from_dict
-from olaf.managers.command import COMMAND_NAMES
-from olaf.reference import build_generator
+from olaf.kinds import COMMAND_NAMES, build_generator
 from olaf.robot import load_robot
 from olaf.runtime import show as sf
 from olaf.runtime.animation import (
@@ -51,7 +49,7 @@ from olaf.runtime.switching import (
     plan_switch,
     rates_for,
 )
-from olaf.tasks import TaskCfg, load_task
+from olaf.tasks import TaskCfg, load_task, stored_task
 
 TASKS = {"stand": "olaf_stand", "walk": "olaf_walk"}
 
@@ -61,7 +59,7 @@ def task_config_of(policy) -> TaskCfg:
     stored = policy.metadata.raw.get("task_config")
     if stored is None:
         return load_task(policy.metadata.task)
-    return from_dict(TaskCfg, stored)
+    return stored_task(stored)
 
 
 @dataclass
@@ -358,7 +356,7 @@ class Runtime:
         obs = view.observe()
         gen = self.generators[kind]
         # the reference one tick ahead: where the PD targets of this step should lead to
-        phase_next = self.phase + (self.dt / gen.period if kind == "walk" else 0.0)
+        phase_next = view.task_kind.next_phase(self.phase, self.dt, gen)
         x = gen(self.path_frame, view.commands.command, phase_next)
         if kind == self.mode:
             self._ref_torso_z = float(x.torso_pos_w[0, 2])  # for the harness

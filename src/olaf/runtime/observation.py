@@ -22,9 +22,12 @@ import mujoco
 import numpy as np
 import torch
 
-from olaf.env import ActionHistory, JointIndex, OlafEnv
+from olaf.env import OlafEnv
+from olaf.kinds import task_kind
 from olaf.managers.observation import ObservationManager
+from olaf.starts import state_on_reference
 from olaf.terrain import Terrain
+from olaf.world_buffers import ActionHistory, JointIndex
 
 
 class FootContacts:
@@ -71,6 +74,7 @@ class MujocoEnvView:
         self.cfg, self.robot, self.model = task_cfg, robot, model
         self.reference = reference  # the generator f (its period drives the gait phase)
         self.kind = task_cfg.kind
+        self.task_kind = task_kind(task_cfg.kind)
         self.dt = float(policy_dt)
         self.num_envs, self.device = 1, torch.device("cpu")
         self.terrain = Terrain(task_cfg.terrain)
@@ -79,6 +83,7 @@ class MujocoEnvView:
         self.num_actions = n
         self.q_default = torch.tensor(robot.default_joint_pos("backbone"), dtype=torch.float32)
         self.backbone_qpos = torch.tensor(robot.qpos_ids("backbone"))
+        self.stand_qpos = torch.tensor(robot.keyframe_qpos("stand"), dtype=torch.float32)
         self.backbone_dof_ids = torch.tensor(robot.dof_ids("backbone"))
         self.foot_sites = torch.tensor(robot.foot_site_ids)
         self.foot_bodies = torch.tensor(robot.foot_body_ids)
@@ -89,7 +94,7 @@ class MujocoEnvView:
         self.phase = torch.zeros(1)
         self.path_frame = torch.zeros(1, 3)
         self.commands = SimpleNamespace(command=torch.zeros(1, len(_command_names(task_cfg))))
-        self._qd_prev = torch.zeros(1, n)
+        self.qd_previous = torch.zeros(1, n)
         self.contacts = FootContacts(robot, model)
         f32 = torch.float32
         views = SimpleNamespace(
@@ -142,7 +147,7 @@ class MujocoEnvView:
 
     def state_on_reference(self, ref, frame: torch.Tensor):
         """qpos, qvel (numpy) of the robot exactly on a reference, as training resets do."""
-        qpos, qvel = OlafEnv.reference_to_state(self, ref, frame)
+        qpos, qvel = state_on_reference(self, ref, frame)
         return qpos[0].double().numpy(), qvel[0].double().numpy()
 
     def observe(self) -> np.ndarray:
@@ -166,9 +171,7 @@ class MujocoEnvView:
 
 
 def _command_names(task_cfg) -> tuple[str, ...]:
-    from olaf.managers.command import COMMAND_NAMES
-
-    return COMMAND_NAMES[task_cfg.kind]
+    return task_kind(task_cfg.kind).command_names
 
 
 def check_layout(view_layout, policy_layout, task: str) -> None:

@@ -58,7 +58,7 @@ class PolicyMetadata:
             for t in meta["observation_terms"]
         ]
         kind = meta.get("kind") or _kind_of_task(meta["task"], meta.get("command_names"))
-        from olaf.managers.command import COMMAND_NAMES
+        from olaf.kinds import COMMAND_NAMES
 
         return cls(
             task=meta["task"],
@@ -88,7 +88,7 @@ class PolicyMetadata:
 
 
 def _kind_of_task(task: str, command_names) -> str:
-    from olaf.managers.command import COMMAND_NAMES
+    from olaf.kinds import COMMAND_NAMES
 
     if command_names is not None:
         for kind, names in COMMAND_NAMES.items():
@@ -243,7 +243,7 @@ class ReferenceStandIn(Policy):
         names = tuple(robot.groups["backbone"])
         neck = set(robot.groups["neck"])
         scale = [cfg.actions.scale_neck if n in neck else cfg.actions.scale_legs for n in names]
-        from olaf.managers.command import COMMAND_NAMES
+        from olaf.kinds import COMMAND_NAMES
 
         meta = PolicyMetadata(
             task=task,

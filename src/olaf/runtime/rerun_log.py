@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from olaf.managers.command import COMMAND_NAMES
+from olaf.kinds import COMMAND_NAMES
 from olaf.runtime.show import SHOW_JOINTS
 from olaf.tasks import ThermalCfg
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from olaf.managers.command import COMMAND_NAMES
+from olaf.kinds import COMMAND_NAMES
 
 POSTURE_SLICE = slice(3, 7)  # standing g: torso roll, pitch, yaw, height
 VELOCITY_SLICE = slice(3, 6)  # walking g: vx, vy, yaw rate

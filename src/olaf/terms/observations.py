@@ -8,6 +8,7 @@ import math
 import torch
 
 from olaf.rotations import canonical_quat
+from olaf.terms.selection import JointIds
 
 # ---------------------------------------------------------------------------------------------
 # s_t = (p^P, theta^P, v^R, omega^R, q, qd, a_{t-1}, a_{t-2}, T, phi)
@@ -47,10 +48,11 @@ def previous_actions(env) -> torch.Tensor:
     return torch.cat((env.actions.current, env.actions.previous), dim=1)
 
 
-def neck_temperature(env) -> torch.Tensor:
-    """T of the neck actuators, clipped to the training range and mapped to [-1, 1]."""
+def temperature(env, joints: JointIds) -> torch.Tensor:
+    """T of the selected actuators (the paper: the neck's), clipped to the training range and
+    mapped to [-1, 1]."""
     lo, hi = env.cfg.thermal.clip
-    t = env.state.temperature_clipped[:, env.index.neck]
+    t = env.state.temperature_clipped[:, joints]
     return (t - 0.5 * (lo + hi)) / (0.5 * (hi - lo))
 
 

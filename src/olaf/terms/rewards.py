@@ -18,6 +18,7 @@ from __future__ import annotations
 import torch
 
 from olaf.rotations import quat_box_minus
+from olaf.terms.selection import JointIds
 
 # ---------------------------------------------------------------------------------------------
 # Pure functions
@@ -92,24 +93,13 @@ def angular_velocity_z(env, scale: float = 2.0) -> torch.Tensor:
     return exp_kernel(torch.square(err), scale)
 
 
-def leg_joint_position(env) -> torch.Tensor:
-    i = env.index.legs
-    return -squared_norm(env.state.q[:, i] - env.ref.joint_pos[:, i])
+def joint_position(env, joints: JointIds) -> torch.Tensor:
+    """-||q - q_hat||^2 over the selected joints (Table II: leg and neck joint positions)."""
+    return -squared_norm(env.state.q[:, joints] - env.ref.joint_pos[:, joints])
 
 
-def neck_joint_position(env) -> torch.Tensor:
-    i = env.index.neck
-    return -squared_norm(env.state.q[:, i] - env.ref.joint_pos[:, i])
-
-
-def leg_joint_velocity(env) -> torch.Tensor:
-    i = env.index.legs
-    return -squared_norm(env.state.qd[:, i] - env.ref.joint_vel[:, i])
-
-
-def neck_joint_velocity(env) -> torch.Tensor:
-    i = env.index.neck
-    return -squared_norm(env.state.qd[:, i] - env.ref.joint_vel[:, i])
+def joint_velocity(env, joints: JointIds) -> torch.Tensor:
+    return -squared_norm(env.state.qd[:, joints] - env.ref.joint_vel[:, joints])
 
 
 def contact(env) -> torch.Tensor:
@@ -141,47 +131,33 @@ def joint_acceleration(env) -> torch.Tensor:
 # the targets in radians: the policy's unit action times the action scale. (On the raw unit
 # actions they would be 1/scale^2 = 4x larger, and under the initial exploration noise the
 # penalties alone would outweigh the survival reward, which teaches a policy to fall early.)
-def _action_rate(env, i) -> torch.Tensor:
-    a, s = env.actions, env.action_scale[i]
-    return -squared_norm(s * (a.current[:, i] - a.previous[:, i]))
+def action_rate(env, joints: JointIds) -> torch.Tensor:
+    a, s = env.actions, env.action_scale[joints]
+    return -squared_norm(s * (a.current[:, joints] - a.previous[:, joints]))
 
 
-def _action_acceleration(env, i) -> torch.Tensor:
-    a, s = env.actions, env.action_scale[i]
+def action_acceleration(env, joints: JointIds) -> torch.Tensor:
+    a, s, i = env.actions, env.action_scale[joints], joints
     return -squared_norm(s * (a.current[:, i] - 2.0 * a.previous[:, i] + a.before_previous[:, i]))
-
-
-def leg_action_rate(env) -> torch.Tensor:
-    return _action_rate(env, env.index.legs)
-
-
-def neck_action_rate(env) -> torch.Tensor:
-    return _action_rate(env, env.index.neck)
-
-
-def leg_action_acceleration(env) -> torch.Tensor:
-    return _action_acceleration(env, env.index.legs)
-
-
-def neck_action_acceleration(env) -> torch.Tensor:
-    return _action_acceleration(env, env.index.neck)
 
 
 # ---------------------------------------------------------------------------------------------
 # Limits
 
 
-def neck_temperature(env, t_max: float | None = None, gamma: float = 0.312) -> torch.Tensor:
-    """Thermal CBF on the neck actuators, on temperatures clipped as the policy sees them.
+def temperature_barrier(
+    env, joints: JointIds, t_max: float | None = None, gamma: float = 0.312
+) -> torch.Tensor:
+    """Thermal CBF on the selected actuators (the paper: the neck's), on temperatures clipped
+    as the policy sees them.
 
     ``t_max``: the task's ``thermal.T_max`` (80 degC, paper Table I) unless given here.
 
     dT/dt comes from the thermal model at the clipped temperature with the step's mean tau^2, so
     at the upper clip (85 degC) and tau = 0 the condition holds exactly when gamma <= 0.312.
     """
-    i = env.index.neck
-    temperature = env.state.temperature_clipped[:, i]
-    rate = env.state.temperature_rate_clipped[:, i]
+    temperature = env.state.temperature_clipped[:, joints]
+    rate = env.state.temperature_rate_clipped[:, joints]
     limit = env.cfg.thermal.T_max if t_max is None else t_max
     return thermal_cbf_penalty(temperature, rate, limit, gamma)
 
@@ -204,7 +180,7 @@ def foot_foot_collision(env) -> torch.Tensor:
 IMPACT_A_MAX = 100.0  # m/s^2: impact_reduction's saturation where a config gives none
 
 
-def impact_reduction(env, a_max: float = IMPACT_A_MAX) -> torch.Tensor:
+class ImpactReduction:
     """-sum over feet of min(dv_z^2, dv_max^2) (Table II), with dv_z read as the sole's vertical
     velocity *rate* between consecutive simulation steps: -sum over feet of the mean over the
     step's substeps k of min(a_k^2, a_max^2), a_k = dv_k / dt (m/s^2).
@@ -218,14 +194,15 @@ def impact_reduction(env, a_max: float = IMPACT_A_MAX) -> torch.Tensor:
     (a_max dt)^2), so the mean squared rate is that sum / (dt^2 * substeps): Table II's sum
     over the substeps times 1 / (dt^2 * substeps) = 30,000 at 600 Hz and 12 substeps, i.e.
     Table III's weight 2.5e-3 acts as 75 on the literal per-physics-step form.
+
+    A class: the saturation is the simulator's (it clips inside the substeps), set once when
+    the task is built.
     """
-    sim = env.sim
-    per_step = sim.physics_dt**2 * sim.decimation
-    return -torch.sum(env.state.foot_dvz_sq_clipped, dim=-1) / per_step
 
+    def __init__(self, env, a_max: float = IMPACT_A_MAX):
+        sim = env.sim
+        sim.set_impact_dv_max(a_max * sim.physics_dt)
+        self.per_step = sim.physics_dt**2 * sim.decimation
 
-def _impact_reduction_setup(env, a_max: float = IMPACT_A_MAX) -> None:
-    env.sim.set_impact_dv_max(a_max * env.sim.physics_dt)
-
-
-impact_reduction.setup = _impact_reduction_setup
+    def __call__(self, env) -> torch.Tensor:
+        return -torch.sum(env.state.foot_dvz_sq_clipped, dim=-1) / self.per_step

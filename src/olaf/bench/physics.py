@@ -26,8 +26,8 @@ import torch
 import warp as wp
 
 from olaf.bench.common import device_meta, run_rows, solver_load
+from olaf.bench.generator import bench_generator
 from olaf.bench.report import physics_table
-from olaf.reference import bench_generator
 from olaf.robot import load_robot
 from olaf.sim import Simulator, check_graph, default_device
 

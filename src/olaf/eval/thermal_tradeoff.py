@@ -41,7 +41,7 @@ from olaf.eval import paper, report
 from olaf.eval.thermal_fit import ThermalParams
 from olaf.robot import load_robot
 from olaf.tasks import load_task
-from olaf.terms.rewards import neck_temperature
+from olaf.terms.rewards import temperature_barrier
 
 DEFAULT_DISCOUNTS = (0.98, 0.99, 0.995, 0.998, 0.999, 1.0)
 
@@ -130,7 +130,7 @@ def build_model(cfg, robot, pitch: float, max_offset: float = 0.7, step: float =
     # The term's own defaults where the task does not set them.
     params = {
         k: v.default
-        for k, v in inspect.signature(neck_temperature).parameters.items()
+        for k, v in inspect.signature(temperature_barrier).parameters.items()
         if v.default is not inspect.Parameter.empty
     } | dict(term.params)
     neck = robot.actuator_params("neck")

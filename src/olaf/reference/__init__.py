@@ -16,8 +16,6 @@ from olaf.reference.generator import (
     Reference,
     StandGenerator,
     WalkGenerator,
-    bench_generator,
-    build_generator,
 )
 from olaf.reference.library import GeneratorError, ReferenceLibrary, summary
 from olaf.reference.params import ReferenceParams, load_reference_params
@@ -31,8 +29,6 @@ __all__ = [
     "ReferenceParams",
     "StandGenerator",
     "WalkGenerator",
-    "bench_generator",
-    "build_generator",
     "build_library",
     "cache_file",
     "load_library",

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from olaf.managers.command import COMMAND_NAMES
+from olaf.kinds import COMMAND_NAMES
 from olaf.tasks import load_task
 
 METADATA_FILE = "metadata.json"  # the name olaf.rl.export stores the metadata under

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from olaf.managers.command import COMMAND_NAMES
+from olaf.kinds import COMMAND_NAMES
 from olaf.runtime.animation import EngineEvent
 from olaf.runtime.mechanisms import JAW, upper_jaw_angle
 

@@ -8,6 +8,7 @@ import torch
 
 from olaf.config import ConfigError
 from olaf.env import OlafEnv
+from olaf.kinds import task_kind
 from olaf.tasks import ResetCfg, load_task
 from olaf.terms import rewards as R
 
@@ -138,7 +139,7 @@ def test_commands_stay_in_range_and_are_resampled_when_their_hold_runs_out():
     from olaf.managers.command import CommandManager
 
     cfg = load_task("olaf_walk").commands
-    m = CommandManager(cfg, "walk", 64, "cpu")
+    m = CommandManager(cfg, task_kind("walk"), 64, "cpu")
     m.start(torch.arange(64), *m.draw(64))
     before = m.target.clone()
     m.time_left[:32] = 0.01  # due within the next step
@@ -161,7 +162,7 @@ def test_g_t_follows_a_resampled_command_with_the_smoothing_time_constant():
     from olaf.managers.command import CommandManager
 
     cfg = load_task("olaf_stand").commands
-    m = CommandManager(cfg, "stand", 8, "cpu")
+    m = CommandManager(cfg, task_kind("stand"), 8, "cpu")
     start, goal = m.draw(8)[0], m.draw(8)[0]
     m.start(torch.arange(8), start, torch.full((8,), 100.0))
     m.target[:] = goal
@@ -504,7 +505,7 @@ def test_walking_commands_stand_still_with_their_probability_and_keep_the_neck_m
     cfg = load_task("olaf_walk").commands
     assert 0.0 < cfg.zero_probability < 0.5
     torch.manual_seed(0)
-    g, _ = CommandManager(cfg, "walk", 1, "cpu").draw(20000)
+    g, _ = CommandManager(cfg, task_kind("walk"), 1, "cpu").draw(20000)
     still = (g[:, VELOCITY] == 0.0).all(dim=1)
     assert still.float().mean().item() == pytest.approx(cfg.zero_probability, abs=0.01)
     assert (g[:, VELOCITY] == 0.0).any(dim=1).sum() == still.sum()  # all three or none

@@ -415,7 +415,7 @@ def test_thermal_reward_with_one_policy_runs_the_long_protocol_alone(tiny, tmp_p
     assert "Long run, final minute" in capsys.readouterr().out
     assert set(check_outputs(tmp_path, "th1")["policies"]) == {"thermal"}
     assert r["long"]["minutes"] == pytest.approx(0.05) and "baseline" not in r
-    with pytest.raises(SystemExit, match="without the thermal reward"):
+    with pytest.raises(ValueError, match="without the thermal reward"):
         run_eval("thermal-reward", tiny["stand_no_thermal"], "--minutes", 0.05)
     # a walking policy is not a standing baseline (nor a thermal policy)
     with pytest.raises(ValueError, match="is a walk policy; this experiment stands"):

@@ -417,7 +417,7 @@ def test_a_term_may_live_in_any_module_and_keep_state_with_a_reset():
     with pytest.raises(ConfigError, match="unknown parameter 'hight'.*accepts: height"):
         RewardManager({"u": TermCfg(weight=1.0, func=f"{module}:upright_bonus",
                                     params={"hight": 0.3})}, env)  # fmt: skip
-    with pytest.raises(ConfigError, match="has no term 'nothing_here'"):
+    with pytest.raises(ConfigError, match="has no 'nothing_here'"):
         RewardManager({"u": TermCfg(weight=1.0, func=f"{module}:nothing_here")}, env)
     with pytest.raises(ConfigError, match="cannot import 'no_such_module_xyz'"):
         RewardManager({"u": TermCfg(weight=1.0, func="no_such_module_xyz:f")}, env)

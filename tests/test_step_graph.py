@@ -35,9 +35,9 @@ def _env(robot, task, *overrides):
 def twins(request, robot):
     """An eager environment and one stepped by StepGraph's eager twin, in the same state."""
     eager, pinned = _env(robot, request.param), _env(robot, request.param)
-    pinned._step_graph = StepGraph(pinned, record=False)
+    pinned.step_graph = StepGraph(pinned, record=False)
     zero = torch.zeros(NUM, eager.num_actions)
-    for _ in range(pinned._step_graph.steps_at_construction):
+    for _ in range(pinned.step_graph.steps_at_construction):
         eager.step(zero)
     return eager, pinned
 
@@ -91,7 +91,7 @@ def test_the_pinned_state_is_every_tensor_the_environment_holds(twins):
     address by a real replay. The walk must find every tensor the environment reaches."""
     _, env = twins
     pinned = {id(t) for t in state_tensors(env).values()}
-    held = _every_tensor_reachable(env, skip=(env._step_graph, env.timer))
+    held = _every_tensor_reachable(env, skip=(env.step_graph, env.timer))
     missed = [tuple(t.shape) for t in held if id(t) not in pinned]
     assert len(held) > 100 and not missed, f"tensors outside the walk: {missed}"
 
@@ -109,18 +109,18 @@ def test_the_replay_returns_new_tensors_each_step_as_the_eager_step_does(twins):
 
 
 def test_the_step_body_keeps_no_host_side_state(twins):
-    """What a replay cannot redo: the host's per-step work is _after_step's."""
+    """What a replay cannot redo: the host's per-step work is after_step's."""
     _, env = twins
     before = host_values(env)
     env.step_body(torch.zeros(NUM, env.num_actions))
-    env._step_graph.pin()  # as the recorded step ends
+    env.step_graph.pin()  # as the recorded step ends
     changed = {format_path(p) for p, v in host_values(env).items() if before.get(p) != v}
     assert not changed
 
 
 def test_pin_puts_a_replaced_state_tensor_back_into_its_buffer(twins):
     _, env = twins
-    graph = env._step_graph
+    graph = env.step_graph
     buffer = env.phase
     env.phase = torch.full_like(buffer, 0.25)
     graph.pin()
@@ -129,7 +129,7 @@ def test_pin_puts_a_replaced_state_tensor_back_into_its_buffer(twins):
 
 def test_pin_refuses_state_whose_shape_changed_and_state_created_after_the_warm_up(twins):
     _, env = twins
-    graph, buffer = env._step_graph, env.phase
+    graph, buffer = env.step_graph, env.phase
     env.phase = torch.zeros(NUM + 1)
     with pytest.raises(RuntimeError, match="shape or dtype of env.phase"):
         graph.pin()
@@ -169,9 +169,9 @@ def test_pooled_starts_are_state_a_recorded_step_reads_in_place(robot):
     step, reading the pool where it was, steps like the eager one."""
     eager = _env(robot, "olaf_walk", "sim.reset_pool_every=3")
     pinned = _env(robot, "olaf_walk", "sim.reset_pool_every=3")
-    pinned._step_graph = StepGraph(pinned, record=False)
+    pinned.step_graph = StepGraph(pinned, record=False)
     zero = torch.zeros(NUM, eager.num_actions)
-    for _ in range(pinned._step_graph.steps_at_construction):
+    for _ in range(pinned.step_graph.steps_at_construction):
         eager.step(zero)
     pool = dict(pinned._start_pool)
     for i in range(30):  # 0.6 s: time-outs at 0.5 s take pooled starts
@@ -190,11 +190,11 @@ def test_the_graph_check_passes_a_step_that_matches_the_eager_one_and_fails_one_
     step matches the eager step exactly; a step with its PD targets off by 0.05 rad at one joint
     is caught, even with a second eager run as the noise floor."""
     eager, twin, pinned, off = (_env(robot, "olaf_walk") for _ in range(4))
-    pinned._step_graph = StepGraph(pinned, record=False)
+    pinned.step_graph = StepGraph(pinned, record=False)
     off.q_default[..., 0] += 0.05
     zero = torch.zeros(NUM, eager.num_actions)
     for env in (eager, twin, off):
-        for _ in range(pinned._step_graph.steps_at_construction):
+        for _ in range(pinned.step_graph.steps_at_construction):
             env.step(zero)
     cmp = compare_steps(eager, {"recorded": pinned, "eager_twin": twin, "off": off}, steps=10)
     diffs = cmp["max_abs_diff"]

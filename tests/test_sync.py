@@ -110,7 +110,7 @@ def test_uniform_draws_stay_within_the_config_bounds():
 def test_env_step_has_no_host_sync_with_resets_and_interval_events(env):
     env.reset_worlds(torch.arange(NUM))
     push = next(
-        i for i, t in enumerate(env.events._terms["interval"]) if t[0] == "push_torso"
+        i for i, t in enumerate(env.events._terms["interval"]) if t[0].name == "push_torso"
     )  # fmt: skip
     # Due in the first step: a time-out in world 0, a failure in world 3, a push in world 1 and
     # every world's disturbance clock.

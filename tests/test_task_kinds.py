@@ -45,7 +45,7 @@ def test_a_kind_defined_in_a_test_file_runs_without_touching_src():
 def test_an_unknown_kind_is_one_line_naming_the_known_ones():
     with pytest.raises(ConfigError, match="unknown task kind 'crawl'; known: walk, stand"):
         make_env("olaf_stand", ["kind=crawl"], num_envs=1, device="cpu")
-    with pytest.raises(ConfigError, match="has no TaskKind subclass 'nothing'"):
+    with pytest.raises(ConfigError, match="has no 'nothing'"):
         make_env("olaf_stand", [f"kind={__name__}:nothing"], num_envs=1, device="cpu")
     assert isinstance(task_kind(f"{__name__}:StillStand"), Stand)
     assert not isinstance(task_kind("walk"), Stand) and isinstance(task_kind("walk"), Walk)

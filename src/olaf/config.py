@@ -15,6 +15,7 @@ import argparse
 import dataclasses
 import difflib
 import functools
+import importlib
 import math
 import re
 import types
@@ -84,6 +85,25 @@ def require_interval(key: str, pair: Sequence[float], low: float = -math.inf) ->
     of = f"numbers >= {low:g}" if low > -math.inf else "finite numbers"
     ok = all(math.isfinite(v) and v >= low for v in pair) and lo <= hi
     require(ok, key, pair, f"an ordered pair [low, high] of {of}")
+
+
+def import_named(spec: str, where: str) -> Any:
+    """The object a config names as ``"package.module:name"`` (a term, a task kind); a module
+    that does not import or lacks the name is a ConfigError starting with ``where``."""
+    module_name, _, attr = spec.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as e:
+        raise ConfigError(f"{where}: cannot import {module_name!r} ({e})") from None
+    if not hasattr(module, attr):
+        raise ConfigError(f"{where}: {module_name!r} has no {attr!r}")
+    return getattr(module, attr)
+
+
+def require_durations(key: str, pair: Sequence[float]) -> None:
+    """An ordered pair of finite durations in seconds, the shorter one > 0."""
+    require(pair[0] > 0, key, pair, "seconds > 0")
+    require_interval(key, pair, 0.0)
 
 
 class _Loader(yaml.SafeLoader):

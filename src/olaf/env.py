@@ -170,7 +170,7 @@ class OlafEnv:
         self.extras: dict = {"log": {}}
         self.timer = StageTimer(self.device, enabled=False)  # benchmarks switch it on
 
-        self._step_graph = None  # with sim.cuda_graph (below)
+        self.step_graph = None  # with sim.cuda_graph (below)
         # extras["final_obs"]: the observation every world ended on, as gymnasium's same-step
         # autoreset hands it out (olaf.gym); one more observation per step, so off for training
         self.keep_final_obs = keep_final_obs
@@ -202,7 +202,7 @@ class OlafEnv:
             self._reset_start_compiled = torch.compile(self._reset_start, dynamic=False)
         self.obs = self.observations.compute()
         if self._use_cuda_graph(cfg.sim.cuda_graph):
-            self._step_graph = StepGraph(self)
+            self.step_graph = StepGraph(self)
 
     # -----------------------------------------------------------------------------------------
     # The step.
@@ -212,11 +212,11 @@ class OlafEnv:
 
         With ``sim.cuda_graph`` it replays the recorded step (``olaf.step_graph``); the host
         work after it (inverse-weight schedule, overflow check) is the same either way."""
-        if self._step_graph is not None:
-            out = self._step_graph.replay(action)
+        if self.step_graph is not None:
+            out = self.step_graph.replay(action)
         else:
             out = self.step_body(action)
-        self._after_step()
+        self.after_step()
         return out
 
     def step_body(self, action: torch.Tensor):
@@ -262,7 +262,7 @@ class OlafEnv:
             self.obs = self._observe()
         return self.obs, reward, terminated, truncated, self.extras
 
-    def _after_step(self) -> None:
+    def after_step(self) -> None:
         """The host side of a step: the inverse-weight schedule (it only changes what the next
         physics step reads) and the simulator's step count and periodic overflow check."""
         if self.reset_by_mask:  # the step reset by mask, as every step does
@@ -332,8 +332,8 @@ class OlafEnv:
         """
         self._reset(env_ids, inertia)
         self._mark_inertia(exact=inertia)
-        if self._step_graph is not None:
-            self._step_graph.pin()  # a reset between replays: its state where the graph reads
+        if self.step_graph is not None:
+            self.step_graph.pin()  # a reset between replays: its state where the graph reads
 
     def restart(self) -> dict[str, torch.Tensor]:
         """Every world starts a new episode: the episode sums and the episode log start again,

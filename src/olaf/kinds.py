@@ -19,12 +19,11 @@ The environment, the command manager and the runtime call these and never test a
 
 from __future__ import annotations
 
-import importlib
 from typing import ClassVar
 
 import torch
 
-from olaf.config import ConfigError
+from olaf.config import ConfigError, import_named
 from olaf.reference import path_frame as pf
 from olaf.reference.cache import load_library
 from olaf.reference.generator import StandGenerator, WalkGenerator
@@ -107,18 +106,7 @@ class Walk(TaskKind):
         return torch.remainder(phase + dt / generator.period, 1.0)
 
     def step_path_frame(self, env):
-        v = env.sim.views
-        return pf.step_path_frame(
-            env.path_frame,
-            True,
-            env.commands.command[:, self.velocity],
-            None,
-            None,
-            v.qpos[:, 0:3],
-            v.qpos[:, 3:7],
-            env.dt,
-            env.cfg.reference.path_frame,
-        )
+        return _path_frame_step(env, True, v_path=env.commands.command[:, self.velocity])
 
 
 class Stand(TaskKind):
@@ -142,17 +130,17 @@ class Stand(TaskKind):
         v, n = env.sim.views, env.num_envs
         feet = v.site_xpos[:, env.foot_sites]
         feet_quat = quat_mul(v.xquat[:, env.foot_bodies], env.foot_site_quat.expand(n, -1, -1))
-        return pf.step_path_frame(
-            env.path_frame,
-            False,
-            None,
-            feet,
-            feet_quat,
-            v.qpos[:, 0:3],
-            v.qpos[:, 3:7],
-            env.dt,
-            env.cfg.reference.path_frame,
-        )
+        return _path_frame_step(env, False, feet=feet, feet_quat=feet_quat)
+
+
+def _path_frame_step(env, walking: bool, v_path=None, feet=None, feet_quat=None):
+    """``olaf.reference.path_frame.step_path_frame`` for a task whose worlds all walk or all
+    stand, clamped to the env's torsos."""
+    qpos = env.sim.views.qpos
+    return pf.step_path_frame(
+        env.path_frame, walking, v_path, feet, feet_quat, qpos[:, 0:3], qpos[:, 3:7], env.dt,
+        env.cfg.reference.path_frame,
+    )  # fmt: skip
 
 
 KINDS: dict[str, type[TaskKind]] = {"walk": Walk, "stand": Stand}
@@ -164,15 +152,10 @@ def kind_class(name: str) -> type[TaskKind]:
     if name in KINDS:
         return KINDS[name]
     if ":" in name:
-        module_name, _, attr = name.partition(":")
-        try:
-            module = importlib.import_module(module_name)
-        except ImportError as e:
-            raise ConfigError(f"kind={name}: cannot import {module_name!r} ({e})") from None
-        cls = getattr(module, attr, None)
+        cls = import_named(name, f"kind={name}")
         if isinstance(cls, type) and issubclass(cls, TaskKind):
             return cls
-        raise ConfigError(f"kind={name}: {module_name!r} has no TaskKind subclass {attr!r}")
+        raise ConfigError(f"kind={name}: {cls!r} is not a TaskKind subclass")
     known = ", ".join(KINDS)
     raise ConfigError(f"unknown task kind {name!r}; known: {known}, or 'package.module:Class'")
 

@@ -19,7 +19,7 @@ What a recorded step needs from the code it records, and where it gets it:
 3. The step's Python code runs once, during the capture, so the step may keep no host-side state:
    a counter it advanced would stop. The capture raises if the step changed any Python value
    reachable from the environment; what the host keeps per step (the inverse-weight schedule,
-   the simulator's step count) is ``OlafEnv._after_step``'s, run after every replay.
+   the simulator's step count) is ``OlafEnv.after_step``'s, run after every replay.
 4. Outputs live in the graph's memory and the next replay overwrites them, so ``replay`` returns
    copies, as the eager step returns new tensors (rsl-rl keeps one step's observations while it
    takes the next).
@@ -41,7 +41,7 @@ import types
 
 import torch
 
-_SKIP = {"_step_graph", "timer"}  # not state: this object, the benchmarks' stage timer
+_SKIP = {"step_graph", "timer"}  # not state: this object, the benchmarks' stage timer
 _MISSING = object()
 Path = tuple  # of ("attr", name) and ("item", key) steps from the environment
 
@@ -143,14 +143,14 @@ class StepGraph:
         self.graph = None
         for _ in range(warmup):
             self._warm()
-            env._after_step()
+            env.after_step()
         self._tensors = state_tensors(env)
         self.solver_loop = None  # how the physics' solver loop was recorded (see _capture)
         if self.record:
             self._capture()  # records, runs nothing
         else:
             self._run()
-            env._after_step()
+            env.after_step()
         # steps taken here (zero actions): what an eager twin must take to stay in step
         self.steps_at_construction = warmup + (0 if self.record else 1)
 

@@ -19,6 +19,7 @@ from olaf.config import (
     load_config,
     require,
     require_at_least,
+    require_durations,
     require_finite,
     require_interval,
     require_positive,
@@ -86,8 +87,7 @@ class EventTermCfg:
 
     def __post_init__(self):
         if self.mode == "interval":
-            require(self.interval_s[0] > 0, "interval_s", self.interval_s, "seconds > 0")
-            require_interval("interval_s", self.interval_s, 0.0)
+            require_durations("interval_s", self.interval_s)
 
 
 @dataclass
@@ -104,8 +104,7 @@ class CommandCfg:
     def __post_init__(self):
         for name, pair in self.ranges.items():
             require_interval(f"ranges.{name}", pair)
-        require(self.resample_s[0] > 0, "resample_s", self.resample_s, "seconds > 0")
-        require_interval("resample_s", self.resample_s, 0.0)
+        require_durations("resample_s", self.resample_s)
         p = self.zero_probability
         require(0.0 <= p <= 1.0, "zero_probability", p, "a probability in [0, 1]")
         require_at_least("smoothing_s", self.smoothing_s, 0.0)

@@ -198,7 +198,7 @@ def bench_env(
         "cuda_graph": cuda_graph,
         # recorded: the solver's loop as a conditional node (stops when every world converged) or
         # fixed at its iteration limit (see olaf.step_graph); eager: stops when converged
-        "solver_loop": env._step_graph.solver_loop if env._step_graph is not None else None,
+        "solver_loop": env.step_graph.solver_loop if env.step_graph is not None else None,
         "steps": steps,
         "bare_physics_steps_per_s": physics["bare_physics_steps_per_s"],
         "sim_policy_steps_per_s": physics["full_policy_steps_per_s"],

@@ -58,7 +58,7 @@ def bare_step(sim, use_graph: bool = True):
         return lambda: sim.launch_graph(graph)
 
     def plain():
-        with sim._scoped():
+        with sim.scoped():
             launches()
 
     return plain

@@ -128,7 +128,7 @@ def check_step_graph(
     zero = torch.zeros(num_envs, eager.num_actions, device=eager.device)
     torch.manual_seed(0)
     for env in (eager, twin):  # to the state the capture's warm-up steps left the recorded one
-        for _ in range(graphed._step_graph.steps_at_construction):
+        for _ in range(graphed.step_graph.steps_at_construction):
             env.step(zero)
     cmp = compare_steps(eager, {"recorded": graphed, "eager_twin": twin}, steps, action_gain)
 
@@ -146,7 +146,7 @@ def check_step_graph(
         report["eager_ms_per_step"] = ms_per_step(eager)
         report["recorded_ms_per_step"] = ms_per_step(graphed)
     report["construct_and_capture_s"] = capture_s
-    report["solver_loop"] = graphed._step_graph.solver_loop
+    report["solver_loop"] = graphed.step_graph.solver_loop
     diffs = cmp["max_abs_diff"]
     passed, reason = graph_verdict(diffs["recorded"], diffs["eager_twin"], atol)
     report["verdict"] = reason

@@ -12,11 +12,11 @@
   in dB on the velocity model (``olaf.eval.impact``).
 - ``heel-toe``: flat-foot against heel-toe reference: tracking and sole pitch
   (``olaf.eval.heel_toe``).
+- ``thermal-tradeoff``: the neck's tracking-for-temperature trade the thermal reward's weights
+  imply, without a policy (``olaf.eval.thermal_tradeoff``).
 
 Metrics are small pure functions in ``olaf.eval.metrics``; loading a policy and the evaluation
 setting of the environment are in ``olaf.eval.common``; the paper's numbers each experiment is set
 beside are in ``olaf.eval.paper``. ``python -m olaf.eval`` (``olaf.eval.__main__``) lists the
 experiments and runs one. See docs/results.md.
 """
-
-EXPERIMENTS = ("tracking", "thermal-fit", "thermal-reward", "impact", "heel-toe")

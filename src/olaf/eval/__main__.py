@@ -55,7 +55,7 @@ def build_parser(experiment: str | None = None) -> argparse.ArgumentParser:
         sp = sub.add_parser(
             name,
             help=summary,
-            description=None if mod is None else (mod.__doc__ or "").strip(),
+            description=None if mod is None else getattr(mod, "HELP", mod.__doc__ or "").strip(),
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
         if mod is not None:
@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> dict:
     args = build_parser(chosen_experiment(positional)).parse_args(positional)
     args.overrides = overrides
     if overrides and args.experiment == "thermal-fit":
-        raise SystemExit(f"thermal-fit takes no key=value overrides: {overrides}")
+        raise ValueError(f"thermal-fit takes no key=value overrides: {overrides}")
     return importlib.import_module(args.module).run(args)
 
 

@@ -1,22 +1,5 @@
-"""Thermal model fit (paper "Thermal Model and Reward" and "Thermal Model Evaluation").
-
-The model is dT/dt = -alpha (T - T_ambient) + beta tau^2 (paper eq. temp_model), discretised by
-explicit Euler at the 50 Hz policy rate:
-
-    T_{k+1} = T_k + dt (-alpha (T_k - T_ambient) + beta tau_k^2),   dt = 0.02 s.
-
-Two least-squares fits of (alpha, beta, T_ambient) on that discretisation, from a log of torque
-and temperature (CSV: ``time_s, torque_Nm, temperature_C``; a real robot log works as is):
-
-- ``output`` (reported first; ``--method both``, the default, also fits ``equation``):
-  minimise sum_k (T_hat_k - T_k)^2 where T_hat runs the Euler recursion
-  from the log's first temperature (a nuisance parameter per continuous segment). Levenberg-
-  Marquardt with exact forward sensitivities. This is the error the paper's validation measures
-  (simulate from the measured start, compare), and it is immune to the sensor's quantisation.
-- ``equation``: linear regression of (T_{k+1} - T_k) / dt on (1, T_k, tau_k^2). Exact on clean
-  data, but with a 1 degC sensor at 50 Hz the per-step difference is mostly 0 with occasional
-  +-50 degC/s jumps, and the quantisation error of T_k sits on both sides of the regression
-  (errors in variables): alpha comes out biased high (see the demo's table).
+"""The ``thermal-fit`` experiment: the thermal model's fit (``olaf.eval.thermal_fit``) on a log or
+on the demo, validated, tabled and plotted.
 
 ``demo`` makes the paper's experiment in simulation: 30 minutes of neck-pitch torque from scripted
 head motions (inverse dynamics of the MuJoCo model), a neck actuator whose thermal plant is richer
@@ -33,12 +16,16 @@ from pathlib import Path
 import numpy as np
 
 from olaf.config import count, positive
-from olaf.eval import report
+from olaf.eval import report, thermal_fit
 from olaf.eval.paper import THERMAL_FIT as PAPER
 from olaf.eval.thermal_fit import ThermalParams, euler_simulate, fit, validate
 from olaf.eval.thermal_log import DT, ThermalLog, read_log, to_segments, write_log
 from olaf.eval.thermal_plant import demo_logs
 from olaf.robot import load_robot
+
+# ``python -m olaf.eval thermal-fit --help``: the model and its fits, then the demo
+MODEL = thermal_fit.__doc__.split("\n\nThe log and its segments")[0]
+HELP = MODEL + "\n\n" + __doc__.split("\n\n", 1)[1]
 
 
 def run(args) -> dict:
@@ -65,7 +52,7 @@ def run(args) -> dict:
             result["demo"]["repeats"] = demo_repeats(args)
     else:
         if not args.log:
-            raise SystemExit("thermal-fit: give a log CSV or --demo")
+            raise ValueError("thermal-fit: give a log CSV or --demo")
         fit_log = read_log(args.log)
         val_log = read_log(args.validate) if args.validate else None
         result["log"] = str(args.log)

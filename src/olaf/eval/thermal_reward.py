@@ -132,15 +132,15 @@ def run(args) -> dict:
     elif len(pols) == 1:
         (thermal,), compared = pols, {}
         if thermal.reward_weight("neck_temperature") == 0.0:
-            raise SystemExit(
-                f"error: {thermal.label} was trained without the thermal reward: the long run "
+            raise ValueError(
+                f"{thermal.label} was trained without the thermal reward: the long run "
                 "alone is for a policy trained with it"
             )
         if args.minutes <= 0:
-            raise SystemExit("error: with one checkpoint only the long run is made: --minutes > 0")
+            raise ValueError("with one checkpoint only the long run is made: --minutes > 0")
     else:
-        raise SystemExit(
-            "error: thermal-reward takes two checkpoints (without the thermal reward, then with "
+        raise ValueError(
+            "thermal-reward takes two checkpoints (without the thermal reward, then with "
             f"it), or one for the long run alone; got {len(pols)}"
         )
     out = {

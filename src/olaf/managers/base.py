@@ -16,7 +16,6 @@ indices it selects.
 
 from __future__ import annotations
 
-import importlib
 import inspect
 import re
 import typing
@@ -25,7 +24,7 @@ from dataclasses import dataclass, field
 from types import ModuleType
 from typing import Any
 
-from olaf.config import ConfigError
+from olaf.config import ConfigError, import_named
 from olaf.terms.selection import JOINT_SELECTION, select_joints
 
 
@@ -60,14 +59,9 @@ def _init_takes_env(cls: type) -> bool:
 
 
 def _import_term(kind: str, name: str, spec: str) -> Callable | type:
-    module_name, _, attr = spec.partition(":")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as e:
-        raise ConfigError(f"{kind} term {name!r}: cannot import {module_name!r} ({e})") from None
-    obj = getattr(module, attr, None)
-    if obj is None or not callable(obj):
-        raise ConfigError(f"{kind} term {name!r}: {module_name!r} has no term {attr!r}")
+    obj = import_named(spec, f"{kind} term {name!r}")
+    if not callable(obj):
+        raise ConfigError(f"{kind} term {name!r}: {spec!r} is not a function or a class")
     return obj
 
 

@@ -163,7 +163,7 @@ class Simulator(SimulatorBase):
     # -----------------------------------------------------------------------------------------
     # Construction helpers.
 
-    def _scoped(self):
+    def scoped(self):
         """Warp device (mjw reads the default device) and, on CUDA, the simulator's stream."""
         return self.runner.scoped()
 
@@ -262,12 +262,12 @@ class Simulator(SimulatorBase):
         if self.graph is not None:
             self.launch_graph(self.graph)
         else:
-            with self._scoped():
+            with self.scoped():
                 self._launch_policy_step()
 
     def forward(self) -> None:
         """Full mjw.forward, all worlds: contacts, constraint forces, sensors of this state."""
-        with self._scoped():
+        with self.scoped():
             mjw.forward(self.model, self.data)
 
     # -----------------------------------------------------------------------------------------
@@ -326,7 +326,7 @@ class Simulator(SimulatorBase):
             W.assign(a.termination_contact, sel, False)
             W.assign(v.diverged, sel, False)
             W.assign(v.diverged_step, sel, -1)
-        with self._scoped():
+        with self.scoped():
             self._refresh_kinematics()
             self.accum_arrays.launch_foot_velocity(self.model, self.data, first=True, init=True)
 
@@ -370,7 +370,7 @@ class Simulator(SimulatorBase):
         if groups == mjw.SetConstGroup.NONE:
             return
         if self.graph is None:
-            with self._scoped():
+            with self.scoped():
                 self._const_launches(groups)()
             return
         self.launch_graph(self._const_graph(groups))
@@ -449,7 +449,7 @@ class Simulator(SimulatorBase):
         with torch.no_grad():
             for dst, src in zip(self._state_views(), snapshot, strict=True):
                 dst.copy_(src)
-        with self._scoped():
+        with self.scoped():
             self._refresh_kinematics()
         self.sync()
 

@@ -236,3 +236,15 @@ def test_no_function_imports_an_olaf_module():
 def test_the_local_import_check_sees_one(tmp_path):
     (tmp_path / "m.py").write_text("def f():\n    from olaf.env import make_env\n    import json\n")
     assert function_local_imports(tmp_path) == ["m.py:2 olaf.env"]
+
+
+MAX_MODULE_LINES = 500  # each module one job: a file past this is doing several
+
+
+def test_no_module_is_over_500_lines():
+    long = {
+        str(p.relative_to(REPO)): n
+        for p in (REPO / "src" / "olaf").rglob("*.py")
+        if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES
+    }
+    assert long == {}

@@ -44,7 +44,7 @@ from olaf.profiling import StageTimer
 from olaf.robot import load_robot
 from olaf.sim import default_device
 from olaf.sim.backends import make_simulator
-from olaf.starts import perturb_start, state_on_reference
+from olaf.starts import draw_starts, refill_start_pool, state_on_reference
 from olaf.state import RobotState, measure_state
 from olaf.step_graph import StepGraph
 from olaf.tasks import TaskCfg, load_task
@@ -184,7 +184,7 @@ class OlafEnv:
         self.ref = None
         self.reset_worlds(all_ids)
         if cfg.sim.reset_pool_every and self.reset_by_mask:
-            self._start_pool = self._draw_starts(self.num_envs)
+            self._start_pool = draw_starts(self, self.num_envs)
         self.observations = ObservationManager(cfg.observations, self)
         self._term_state.append(self.observations)
         self._managers, self._observe = self.managers_step, self.observations.compute
@@ -382,29 +382,10 @@ class OlafEnv:
             self.sim.update_constants()
             self._steps_since_inertia, self._inertia_stale = 0, False
 
-    def _draw_starts(self, n: int) -> dict:
-        """n next-episode draws: command and its hold, phase, path frame, reference, start."""
-        dev = self.device
-        command, hold = self.commands.draw(n)
-        phase = self.task_kind.start_phase(n, dev)
-        yaw = W.uniform(n, (-torch.pi, torch.pi), dev)
-        frame = torch.stack((torch.zeros_like(yaw),) * 2 + (yaw,), 1)
-        ref = self.reference(frame, command, phase)
-        qpos, qvel = perturb_start(self, *state_on_reference(self, ref, frame))
-        return dict(command=command, hold=hold, phase=phase, frame=frame, ref=ref, qpos=qpos,
-                    qvel=qvel)  # fmt: skip
-
     def _refresh_start_pool(self) -> None:
         """New draws for every world, written into the pool's tensors in place (a recorded step
         reads them where they are)."""
-        new = self._draw_starts(self.num_envs)
-        with torch.no_grad():
-            for key, value in new.items():
-                if key == "ref":
-                    for f in dataclasses.fields(value):
-                        getattr(self._start_pool["ref"], f.name).copy_(getattr(value, f.name))
-                else:
-                    self._start_pool[key].copy_(value)
+        refill_start_pool(self._start_pool, draw_starts(self, self.num_envs))
 
     def _reset_start(self, sel):
         """Randomize, draw command, phase and path frame, and the start state on the reference."""
@@ -412,7 +393,7 @@ class OlafEnv:
         if self._start_pool is not None and W.is_mask(sel):
             draws = self._start_pool  # drawn for every world beforehand (sim.reset_pool_every)
         else:
-            draws = self._draw_starts(W.count(sel))
+            draws = draw_starts(self, W.count(sel))
         self.commands.start(sel, draws["command"], draws["hold"])
         W.assign(self.phase, sel, draws["phase"])
         W.assign(self.path_frame, sel, draws["frame"])

@@ -1,10 +1,13 @@
-"""Where an episode starts: the robot placed exactly on its reference, then perturbed.
+"""Where an episode starts: a command, a phase and a path frame drawn, the robot placed exactly
+on its reference, then perturbed.
 
 Both take ``env``, an OlafEnv or the runtime's view of one C MuJoCo world, which holds the same
 index tensors (backbone qpos and dof ids, joint limits, the stand keyframe, the terrain).
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import torch
 
@@ -46,3 +49,28 @@ def state_on_reference(env, ref, frame) -> tuple[torch.Tensor, torch.Tensor]:
     qvel[:, 3:6] = quat_apply_inverse(quat_w, pf.vec_to_world(frame, ref.torso_ang_vel))
     qvel[:, env.backbone_dof_ids] = ref.joint_vel
     return qpos, qvel
+
+
+def draw_starts(env, n: int) -> dict:
+    """n next-episode draws: command and its hold, phase, path frame, reference, start."""
+    dev = env.device
+    command, hold = env.commands.draw(n)
+    phase = env.task_kind.start_phase(n, dev)
+    yaw = W.uniform(n, (-torch.pi, torch.pi), dev)
+    frame = torch.stack((torch.zeros_like(yaw),) * 2 + (yaw,), 1)
+    ref = env.reference(frame, command, phase)
+    qpos, qvel = perturb_start(env, *state_on_reference(env, ref, frame))
+    return dict(command=command, hold=hold, phase=phase, frame=frame, ref=ref, qpos=qpos,
+                qvel=qvel)  # fmt: skip
+
+
+def refill_start_pool(pool: dict, new: dict) -> None:
+    """``new`` draws copied into the pool's tensors in place (a recorded step reads them where
+    they are)."""
+    with torch.no_grad():
+        for key, value in new.items():
+            if key == "ref":
+                for f in dataclasses.fields(value):
+                    getattr(pool["ref"], f.name).copy_(getattr(value, f.name))
+            else:
+                pool[key].copy_(value)

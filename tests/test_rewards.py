@@ -13,8 +13,10 @@ from olaf.robot import load_robot
 from olaf.rotations import quat_box_minus, quat_from_rpy
 from olaf.tasks import TermCfg, ThermalCfg, load_task
 from olaf.terms import rewards as R
+from olaf.terms.selection import BodyIds
 
-GROUPS = load_robot().groups  # backbone: 12 leg joints, then the neck's 3
+ROBOT = load_robot()
+GROUPS = ROBOT.groups  # backbone: 12 leg joints, then the neck's 3
 
 # Table III: standing / walking weights.
 TABLE_III = {
@@ -141,7 +143,7 @@ def _env_with(num=2, **state):
     return SimpleNamespace(
         num_envs=num,
         device="cpu",
-        robot=SimpleNamespace(groups=GROUPS),
+        robot=ROBOT,
         dt=0.02,
         index=idx,
         ref=ref,
@@ -421,3 +423,24 @@ def test_a_term_may_live_in_any_module_and_keep_state_with_a_reset():
         RewardManager({"u": TermCfg(weight=1.0, func=f"{module}:nothing_here")}, env)
     with pytest.raises(ConfigError, match="cannot import 'no_such_module_xyz'"):
         RewardManager({"u": TermCfg(weight=1.0, func="no_such_module_xyz:f")}, env)
+
+
+def feet_above(env, bodies: BodyIds, height: float = 0.05) -> torch.Tensor:
+    """A term outside olaf on bodies chosen by the config: how many are above ``height``."""
+    return (env.sim.views.xpos[:, bodies, 2] > height).float().sum(dim=-1)
+
+
+def test_a_body_term_acts_on_the_bodies_its_selection_names():
+    env = _env_with()
+    env.sim.views = SimpleNamespace(xpos=torch.zeros(2, ROBOT.model.nbody, 3))
+    left, right = ROBOT.body_id("left_foot"), ROBOT.body_id("right_foot")
+    env.sim.views.xpos[0, left, 2] = 0.1  # world 0: the left foot up
+    env.sim.views.xpos[1, [left, right], 2] = 0.1  # world 1: both
+    func = f"{__name__}:feet_above"
+    for bodies, expected in ((".*_foot", [1.0, 2.0]), (["right_foot"], [0.0, 1.0])):
+        m = RewardManager({"up": TermCfg(weight=1.0, func=func, params={"bodies": bodies})}, env)
+        torch.testing.assert_close(m.compute(), torch.tensor(expected) * 0.02)
+    with pytest.raises(ConfigError, match=r"unknown body\(ies\) \['tail'\]"):
+        RewardManager({"up": TermCfg(weight=1.0, func=func, params={"bodies": ["tail"]})}, env)
+    with pytest.raises(ConfigError, match="'.*_fin' selects no body"):
+        RewardManager({"up": TermCfg(weight=1.0, func=func, params={"bodies": ".*_fin"})}, env)

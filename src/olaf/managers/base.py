@@ -11,7 +11,8 @@ Parameters are checked against the signature when the task is built: an unknown 
 required one not given, is a ConfigError naming the term. A parameter annotated ``JointIds``
 takes a joint selection in the config (a group such as ``legs``, a list of joint names, or a
 regular expression over them, ``olaf.terms.selection``) and the term receives the backbone
-indices it selects.
+indices it selects; one annotated ``BodyIds`` takes body names or a pattern and receives body
+ids.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from types import ModuleType
 from typing import Any
 
 from olaf.config import ConfigError, import_named
-from olaf.terms.selection import JOINT_SELECTION, select_joints
+from olaf.terms.selection import BODY_SELECTION, JOINT_SELECTION, select_bodies, select_joints
 
 
 def snake_case(name: str) -> str:
@@ -89,13 +90,21 @@ def _signature(obj: Callable | type, leading: int) -> tuple[list[inspect.Paramet
     return [p for p in params if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)], hints
 
 
-def _is_joint_selection(annotation: Any) -> bool:
-    return JOINT_SELECTION in getattr(annotation, "__metadata__", ())
+# annotation marker -> how a config's selection becomes index tensors
+SELECTIONS = {JOINT_SELECTION: select_joints, BODY_SELECTION: select_bodies}
+
+
+def _selection(annotation: Any):
+    """The resolver for a parameter annotated ``JointIds`` or ``BodyIds``, else None."""
+    for marker in getattr(annotation, "__metadata__", ()):
+        if marker in SELECTIONS:
+            return SELECTIONS[marker]
+    return None
 
 
 def bind_params(obj, kind: str, name: str, params: dict, env, leading: int = 0) -> dict:
     """The term's keyword arguments: ``params`` checked against its signature, joint
-    selections (given or defaulted) resolved to index tensors on the env's device."""
+    and body selections (given or defaulted) resolved to index tensors on the env's device."""
     accepted, hints = _signature(obj, leading)
     names = [p.name for p in accepted]
     for p in params:
@@ -106,10 +115,11 @@ def bind_params(obj, kind: str, name: str, params: dict, env, leading: int = 0) 
     for p in accepted:
         if p.name not in bound and p.default is inspect.Parameter.empty:
             raise ConfigError(f"{kind} term {name!r}: parameter {p.name!r} is required")
-        if _is_joint_selection(hints.get(p.name)):
+        select = _selection(hints.get(p.name))
+        if select is not None:
             value = bound.get(p.name, p.default)
             where = f"{kind} term {name!r}, parameter {p.name!r}"
-            bound[p.name] = select_joints(env.robot, value, env.device, where)
+            bound[p.name] = select(env.robot, value, env.device, where)
     return bound
 
 

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import no_type_check
 
 import mujoco
 import numpy as np
@@ -122,7 +123,11 @@ def thermal_step(
     return temperature + phi * dt * thermal_rate(temperature, tau, alpha, beta, t_ambient)
 
 
+# A kernel is Warp code, not Python: its parameters are annotated with Warp's array(dtype=...)
+# calls, which are no static types, and Warp's stubs cannot type kernel bodies, so it is also
+# @no_type_check (which only sets an attribute Warp never reads) to keep mypy out of it.
 @wp.kernel
+@no_type_check
 def actuator_substep(
     # Which substep of the policy step, and constants.
     substep: int,
@@ -250,7 +255,7 @@ class ActuatorPipeline:
         index: ActuatorIndex,
         num_worlds: int,
         physics_dt: float,
-        device: str | wp.context.Device = "cpu",
+        device: str | wp.Device = "cpu",
         decimation: int = DECIMATION,
         lowpass_cutoff_hz: float | None = LOWPASS_CUTOFF_HZ,
     ):

@@ -249,7 +249,7 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
     elif tp is float:  # ints are fine where a float is expected
         if isinstance(value, int | float) and type(value) is not bool:
             return float(value)
-    elif dataclasses.is_dataclass(tp):
+    elif isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if isinstance(value, tp):
             return value
         if isinstance(value, Mapping):
@@ -381,7 +381,8 @@ def load_config(cls: type[T], path: str | Path, overrides: Sequence[str] = ()) -
 
 def parse_cli(argv: Sequence[str]) -> tuple[list[str], list[str]]:
     """Split `key=value` tokens (overrides) from the other arguments (positionals and --flags)."""
-    positional, overrides = [], []
+    positional: list[str] = []
+    overrides: list[str] = []
     for tok in argv:
         (overrides if "=" in tok and not tok.startswith("-") else positional).append(tok)
     return positional, overrides

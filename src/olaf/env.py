@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+from collections.abc import Callable
 
 import torch
 
@@ -41,6 +42,7 @@ from olaf.managers.observation import ObservationManager
 from olaf.managers.reward import RewardManager
 from olaf.managers.termination import TerminationManager
 from olaf.profiling import StageTimer
+from olaf.reference.generator import Reference
 from olaf.robot import load_robot
 from olaf.sim import default_device
 from olaf.sim.backends import make_simulator
@@ -160,7 +162,7 @@ class OlafEnv:
         self.terminations = TerminationManager(cfg.terminations, self)
         # managers whose terms may keep state per world, reset with their worlds (the reward
         # manager's are reset with its episode sums; the observations join once built)
-        self._term_state = [self.terminations]
+        self._term_state: list[TerminationManager | ObservationManager] = [self.terminations]
         self.rewards = RewardManager(cfg.rewards, self, cfg.only_positive_rewards)
         self.episode_log = EpisodeLog(
             self.rewards.episode_log_keys + self.terminations.episode_log_keys,
@@ -178,10 +180,10 @@ class OlafEnv:
         self._steps_since_pool = 0
         all_ids = torch.arange(self.num_envs, device=dev)
         self.events.apply("startup", all_ids)
-        self._reset_start_compiled = None  # with sim.compile (below)
+        self._reset_start_compiled: Callable | None = None  # with sim.compile (below)
         # the state the policy sees and the reference x_t: made by the first reset, below
         self.state: RobotState | None = None
-        self.ref = None
+        self.ref: Reference | None = None
         self.reset_worlds(all_ids)
         if cfg.sim.reset_pool_every and self.reset_by_mask:
             self._start_pool = self._draw_starts(self.num_envs)
@@ -351,8 +353,8 @@ class OlafEnv:
         sel = W.as_selection(env_ids, self.num_envs, self.device)
         # sim.compile: by mask (fixed shapes) the torch work before the simulator's reset is
         # compiled; by index the count varies, so it stays eager
-        compiled = self._reset_start_compiled is not None and W.is_mask(sel)
-        start = self._reset_start_compiled if compiled else self._reset_start
+        compiled = self._reset_start_compiled
+        start = compiled if compiled is not None and W.is_mask(sel) else self._reset_start
         qpos, qvel, temperature, ref = start(sel)
         # Once for all the inertial fields the events changed: mjw.set_const for all worlds, one
         # replayed graph. Subtree masses always; the inverse weights (a few hundred launches,
@@ -397,6 +399,7 @@ class OlafEnv:
     def _refresh_start_pool(self) -> None:
         """New draws for every world, written into the pool's tensors in place (a recorded step
         reads them where they are)."""
+        assert self._start_pool is not None  # (sim.reset_pool_every)
         new = self._draw_starts(self.num_envs)
         with torch.no_grad():
             for key, value in new.items():
@@ -433,6 +436,7 @@ class OlafEnv:
         W.assign(self.qd_previous, sel, qvel[:, self.backbone_dof_ids])
         before = self.state  # None at construction
         self.read_state()
+        assert self.state is not None
         # no substep has run since the reset cleared the simulator's contact flags: the start
         # stands on the reference's feet, and that is what the first observation shows
         W.assign(self.state.foot_contact, sel, ref.contact > 0.5)
@@ -468,6 +472,7 @@ class OlafEnv:
     def terrain_height_samples(self) -> torch.Tensor:
         """Heights of the terrain at a small grid under the torso and each foot, minus the
         torso height: what a height scanner would give the critic."""
+        assert self.state is not None  # measured since the first reset
         pts = torch.cat(
             (self.state.torso_pos_w[:, None, :2], self.state.foot_pos_w[..., :2]), dim=1
         )
@@ -485,11 +490,13 @@ class OlafEnv:
 
     def tracking_error(self) -> torch.Tensor:
         """Mean absolute backbone joint-tracking error per world (rad): the paper's metric."""
+        assert self.state is not None and self.ref is not None  # since the first reset
         return (self.state.q - self.ref.joint_pos).abs().mean(dim=1)
 
     def reference_action(self) -> torch.Tensor:
         """The action that puts the backbone's PD targets on the current reference pose,
         clipped as ``step`` clips actions: the reference played into the PD, no feedback."""
+        assert self.ref is not None  # since the first reset
         a = (self.ref.joint_pos - self.q_default) / self.action_scale
         return a.clamp(-self.cfg.actions.clip, self.cfg.actions.clip)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import time
 from collections import defaultdict
+from collections.abc import Iterator
 
 import numpy as np
 import torch
@@ -133,7 +134,7 @@ def _index_problem(index) -> str | None:
 
 
 @contextlib.contextmanager
-def no_host_sync():
+def no_host_sync() -> Iterator[None]:
     """Make the calls that synchronise the host with the device raise ``HostSyncError``.
 
     While active: ``Tensor.item / tolist / cpu / numpy / nonzero / argwhere / masked_select /
@@ -238,14 +239,14 @@ def no_host_sync():
 
     patch(torch.Tensor, "to", to)
 
-    for owner in (wp, wp_context):
+    for module in (wp, wp_context):
         for name in (
             "synchronize",
             "synchronize_device",
             "synchronize_stream",
             "synchronize_event",
         ):
-            patch(owner, name, banned(f"wp.{name}()"))
+            patch(module, name, banned(f"wp.{name}()"))
     patch(wp.array, "numpy", banned("wp.array.numpy()"))
     patch(wp.array, "list", banned("wp.array.list()"))
     try:

@@ -64,7 +64,7 @@ def _children(obj):
         yield from ((("attr", k), v) for k, v in vars(obj).items() if k not in _SKIP)
 
 
-def _walk(root):
+def _walk(root) -> tuple[dict[Path, torch.Tensor], dict[Path, object]]:
     """(tensors, host values): every tensor, and every Python scalar attribute, reachable from
     ``root`` through the project's objects, dataclasses, dicts and lists, by path."""
     tensors: dict[Path, torch.Tensor] = {}
@@ -140,12 +140,13 @@ class StepGraph:
         self.record = env.device.type == "cuda" if record is None else bool(record)
         self.capturing = False
         self.action = torch.zeros(env.num_envs, env.num_actions, device=env.device)
-        self.graph = None
+        self.graph: torch.cuda.CUDAGraph | None = None
         for _ in range(warmup):
             self._warm()
             env._after_step()
         self._tensors = state_tensors(env)
-        self.solver_loop = None  # how the physics' solver loop was recorded (see _capture)
+        # how the physics' solver loop was recorded (see _capture)
+        self.solver_loop: str | None = None
         if self.record:
             self._capture()  # records, runs nothing
         else:
@@ -220,7 +221,7 @@ class StepGraph:
     def _capture_once(self, conditional: bool) -> None:
         env = self.env
         stream = env.sim.torch_stream
-        self.graph = torch.cuda.CUDAGraph()
+        self.graph = graph = torch.cuda.CUDAGraph()
         # conditional: the graph's own pool until Warp's first pause, then (torch's filter no
         # longer matching the capture id) a second pool by thread, kept as long as the graph.
         # The same pool cannot be both (torch refuses to record to one pool twice).
@@ -229,9 +230,11 @@ class StepGraph:
         gc.disable()  # a collection during capture has corrupted graphs (mjlab, mujoco_warp)
         self.capturing = True
         try:
-            with torch.cuda.graph(self.graph, stream=stream, capture_error_mode="thread_local"):
+            with torch.cuda.graph(graph, stream=stream, capture_error_mode="thread_local"):
                 routed = (
-                    torch.cuda.use_mem_pool(self.pool) if conditional else contextlib.nullcontext()
+                    torch.cuda.use_mem_pool(self.pool)
+                    if self.pool is not None  # conditional
+                    else contextlib.nullcontext()
                 )
                 with routed, env.sim.external_capture(conditional):
                     self._run()
@@ -255,6 +258,7 @@ class StepGraph:
         segments = torch.cuda.memory_snapshot()
         if not segments or "segment_pool_id" not in segments[0]:
             return []  # this torch does not say; nothing to check against
+        assert self.graph is not None  # called right after a capture
         pools = {tuple(self.graph.pool())} | ({tuple(self.pool.id)} if self.pool else set())
         ours = [
             (s["address"], s["address"] + s["total_size"])

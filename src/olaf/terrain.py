@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from olaf.robot import Robot
+from olaf.tasks import TerrainCfg
 
 # Critic height samples: a 3 x 3 grid of 5 cm pitch around each sample point.
 _OFFSETS = torch.tensor([(dx, dy) for dx in (-0.05, 0.0, 0.05) for dy in (-0.05, 0.0, 0.05)])
@@ -40,11 +41,11 @@ def rough_heights(
 
 @dataclasses.dataclass
 class Terrain:
-    cfg: object  # olaf.tasks.TerrainCfg
+    cfg: TerrainCfg
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         c = self.cfg
-        self.heights = None
+        self.heights: np.ndarray | None = None
         if c.kind == "rough":
             self.heights = rough_heights(
                 c.size_m, c.resolution_m, c.roughness_m, c.bump_size_m, c.seed
@@ -59,6 +60,7 @@ class Terrain:
         """The robot on this terrain: itself when flat, else a copy with a heightfield floor."""
         if self.is_flat:
             return robot
+        assert self.heights is not None
         n = self.heights.shape[0]
         half = 0.5 * self.cfg.size_m
         top = max(float(self.heights.max()), 1e-3)

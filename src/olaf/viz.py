@@ -145,7 +145,7 @@ class RerunLog:
         self.rr, self.model = rr, model
         self.rec = rr.RecordingStream(app_id)
         self.viewer_problem: str | None = None
-        sinks = []
+        sinks: list[rr.GrpcSink | rr.FileSink] = []
         if spawn and not viewer_available():
             self.viewer_problem = "no display (DISPLAY and WAYLAND_DISPLAY unset): no viewer"
         elif spawn:

@@ -8,5 +8,4 @@ import warp as wp
 
 VERBOSE = os.environ.get("OLAF_WARP_VERBOSE", "0") == "1"
 if not VERBOSE:
-    wp.config.quiet = True
     wp.config.log_level = wp.LOG_WARNING

@@ -107,12 +107,12 @@ def solver_load(sim, steps: int = 10) -> dict:
     so on a GPU a substep costs the worst world's iterations, not the mean's. Iterations are
     those of each step's last substep."""
     d, n = sim.data, sim.num_worlds
-    contacts, its = [], []
+    contacts, niter = [], []
     for _ in range(steps):
         sim.step()
         contacts.append(float(d.nacon.numpy()[0]) / n)
-        its.append(d.solver_niter.numpy().copy())
-    its = np.stack(its)
+        niter.append(d.solver_niter.numpy().copy())
+    its = np.stack(niter)
     cap = int(sim.model.opt.iterations)
     return {
         "contacts_per_world": float(np.mean(contacts)),

@@ -48,7 +48,7 @@ def _is_caller_code(filename: str) -> bool:
     if path.is_relative_to(_PACKAGE):  # even when installed into site-packages
         return path.name != "profiling.py"
     libs = {Path(sysconfig.get_paths()[k]).resolve() for k in ("purelib", "platlib", "stdlib")}
-    libs |= {Path(m.__file__).resolve().parents[1] for m in (torch, warp)}
+    libs |= {Path(f).resolve().parents[1] for f in (torch.__file__, warp.__file__) if f}
     return not any(path.is_relative_to(d) for d in libs)
 
 

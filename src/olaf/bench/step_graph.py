@@ -39,7 +39,7 @@ def compare_steps(reference, others: dict, steps: int = 40, action_gain: float =
         kept &= env.episode_step == reference.episode_step
     names = list(others)
     worst = {k: {"qpos": 0.0, "critic_obs": 0.0, "reward": 0.0} for k in names}
-    by_step = {k: [] for k in names}
+    by_step: dict[str, list[float]] = {k: [] for k in names}
     for k in range(steps):
         torch.manual_seed(1000 + k)
         obs_r, rew_r, term_r, trunc_r, _ = reference.step(

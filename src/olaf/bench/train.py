@@ -59,7 +59,8 @@ def bench_ppo(
             times.append((collect_time, learn_time))
             log(it, start_it, total_it, collect_time, learn_time, *a, **kw)
 
-        runner.logger.log = timed_log
+        # wraps this one logger's bound method, which mypy refuses for any method
+        runner.logger.log = timed_log  # type: ignore[method-assign]
         t0 = time.perf_counter()
         runner.learn(warmup + iterations, init_at_random_ep_len=True)
         synchronize(device)

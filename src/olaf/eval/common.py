@@ -68,7 +68,7 @@ class Policy:
             self.iterations = int(self.data.get("iter", -1)) + 1
         self.kind = self.cfg.kind
         self.label = label or _default_label(self.path)
-        self.actor = None
+        self.actor: torch.nn.Module | None = None  # bound to an env by make_env
 
     # What the policy was trained with (the ablations read these).
     def reward_weight(self, term: str) -> float:
@@ -107,6 +107,7 @@ class Policy:
             return
         from tensordict import TensorDict
 
+        assert self.data is not None  # a checkpoint (not TorchScript): its dict
         check_compatible(self.path, self.data, self.cfg.name, obs_layout(env), env.num_actions)
         td = TensorDict(dict(env.obs), batch_size=[env.num_envs], device=env.device)
         self.actor = load_actor(self.data, td, env.num_actions).to(env.device)
@@ -117,6 +118,7 @@ class Policy:
         from tensordict import TensorDict
 
         n = obs["policy"].shape[0]
+        assert self.actor is not None  # bound by make_env
         return self.actor(TensorDict(dict(obs), batch_size=[n], device=obs["policy"].device))
 
 
@@ -177,7 +179,7 @@ class Recorder:
     """Per-step copies of named tensors, stacked to (T, N, ...) numpy arrays at the end. The
     copies stay on the simulation device until then (no host sync per step on a GPU)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.rows: dict[str, list] = {}
 
     def add(self, **values) -> None:

@@ -53,7 +53,7 @@ def walk_run(policy: Policy, args, seconds: float, reference_poses: bool = False
     done, wall = rollout(
         env, policy, int(round(seconds / env.dt)), lambda t: g, record, name=f"walk {policy.label}"
     )
-    a = rec.arrays()
+    a: dict = rec.arrays()  # the arrays, and "_info" below
     a["ref_foot_vz"] = metrics.central_difference(a["ref_foot_z"], env.dt)
     if reference_poses:
         a["ref_pitch"] = metrics.sole_pitch_of_qpos(

@@ -8,6 +8,8 @@ robotic" from video; here the difference is the roll the feet make).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from olaf.eval import metrics, report
@@ -44,7 +46,7 @@ def run(args) -> dict:
         "flat": walk_run(flat, args, args.seconds, reference_poses=True),
         "heel_toe": walk_run(heel_toe, args, args.seconds, reference_poses=True),
     }
-    out = {
+    out: dict[str, Any] = {
         "experiment": "heel-toe",
         "policies": {
             k: {**p.describe(), "heel_toe_reference": p.heel_toe}

@@ -10,6 +10,8 @@ both (paper: "largely preserved").
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from olaf.eval import metrics, report
@@ -62,14 +64,14 @@ def run(args) -> dict:
         "baseline": walk_run(baseline, args, args.seconds),
         "impact": walk_run(impact, args, args.seconds),
     }
-    out = {
+    out: dict[str, Any] = {
         "experiment": "impact",
         "paper": PAPER,
         "policies": {
             k: {**p.describe(), "impact_reduction_weight": p.reward_weight("impact_reduction")}
             for k, p in (("baseline", baseline), ("impact", impact))
         },
-        "sound_measure": metrics.footfall_sound_level_db.__doc__.split("\n\n")[0].strip(),
+        "sound_measure": (metrics.footfall_sound_level_db.__doc__ or "").split("\n\n")[0].strip(),
     }
     for k, a in runs.items():
         out[k] = analyse(a, args.bins)

@@ -28,7 +28,7 @@ def _cell(v) -> str:
     if isinstance(v, float | np.floating):
         if not math.isfinite(v):
             return "-"
-        a = abs(v)
+        a = np.abs(v)
         if a != 0 and (a < 1e-3 or a >= 1e5):
             return f"{v:.3g}"
         return f"{v:.4g}" if a < 1 else f"{v:.2f}" if a < 1000 else f"{v:.0f}"

@@ -107,7 +107,7 @@ def run(args) -> dict:
 def demo_repeats(args) -> dict:
     """The demo with other head-motion and noise seeds: how much the MAE depends on the log."""
     robot = load_robot()
-    out = {"seeds": [], "mae_C": [], "alpha": [], "beta": [], "T_ambient": []}
+    out: dict[str, list] = {"seeds": [], "mae_C": [], "alpha": [], "beta": [], "T_ambient": []}
     for seed in range(args.seed, args.seed + args.repeats):
         logs = demo_logs(seed, args.fit_minutes, args.validation_minutes, robot=robot)
         params, _ = fit(logs["fit"], "output")

@@ -54,7 +54,7 @@ def public_terms(module: ModuleType) -> dict[str, Callable | type]:
     return out
 
 
-def _init_takes_env(cls: type) -> bool:
+def _init_takes_env(cls: type[Any]) -> bool:
     params = list(inspect.signature(cls.__init__).parameters)
     return len(params) >= 2 and params[1] == "env"
 
@@ -158,6 +158,6 @@ def resolve_term(
     bound = bind_params(obj, kind, name, params, env, leading)
     if not build:
         return None
-    if inspect.isclass(obj):
+    if isinstance(obj, type):  # a class term (inspect.isclass's test, which mypy narrows by)
         return Term(name, obj(env, **bound))
     return Term(name, obj, bound)

@@ -59,7 +59,7 @@ class CommandManager:
         W.assign(self.target, env_ids, g)
         W.assign(self.time_left, env_ids, hold)
 
-    def start(self, env_ids, g: torch.Tensor, hold: torch.Tensor) -> None:
+    def start(self, env_ids, g: torch.Tensor, hold: torch.Tensor | float) -> None:
         """An episode's first command: g_t starts on it (nothing to move from)."""
         for x in (self.command, self.target):
             W.assign(x, env_ids, g)

@@ -5,14 +5,18 @@ from __future__ import annotations
 import torch
 
 from olaf import worlds as W
-from olaf.managers.base import resolve_term
+from olaf.managers.base import Term, resolve_term
 from olaf.terms import events as event_terms
 
 
 class EventManager:
     def __init__(self, cfg: dict, env):
         self.env = env
-        self._terms = {"startup": [], "reset": [], "interval": []}
+        self._terms: dict[str, list[tuple[Term, tuple[float, float]]]] = {
+            "startup": [],
+            "reset": [],
+            "interval": [],
+        }
         self._first = []  # per interval term: the range of its first event after a reset
         for name, t in cfg.items():
             term = resolve_term(

@@ -24,6 +24,7 @@ class ObservationManager:
             terms = []
             for name, t in gcfg.terms.items():
                 term = resolve_term(obs_terms, "observation", name, t.func, t.params, env)
+                assert term is not None  # built (build=True)
                 noise = t.noise if gcfg.noise else 0.0
                 terms.append((name, term, noise, t.scale, t.clip))
             self.groups[group] = terms
@@ -48,9 +49,9 @@ class ObservationManager:
             parts = [torch.full((n,), float(v)) for v, n in zip(values, sizes, strict=True)]
             return torch.cat(parts).to(self.env.device)
 
-        _, _, noise, scale, clip = zip(*terms, strict=True)
-        noise = [max(v, 0.0) for v in noise]
-        clip = [math.inf if v is None else v for v in clip]
+        _, _, noises, scale, clips = zip(*terms, strict=True)
+        noise = [max(v, 0.0) for v in noises]
+        clip = [math.inf if v is None else v for v in clips]
         bound = per_column(clip) if any(math.isfinite(v) for v in clip) else None
         return (
             per_column(noise) if any(v > 0.0 for v in noise) else None,

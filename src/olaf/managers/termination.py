@@ -14,6 +14,7 @@ class TerminationManager:
         self._terms = []
         for name, t in cfg.items():
             term = resolve_term(termination_terms, "termination", name, t.func, t.params, env)
+            assert term is not None  # built (build=True)
             self._terms.append((name, term, t.time_out))
         self.names = [n for n, *_ in self._terms]
         self.last = {

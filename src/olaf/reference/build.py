@@ -92,7 +92,8 @@ def build_library(robot, params: ReferenceParams, progress: bool = True) -> Refe
     stand_args = [(*base, i) for i in range(len(sp.roll))]
     bar = _Progress(len(commands) + len(stand_args), progress)
     workers = max(1, min(params.workers, os.cpu_count() or 1))
-    walk_res, stand_res = None, None
+    walk_res: list | None = None  # None: solve here, in this process
+    stand_res: list | None = None
     if workers > 1:
         try:
             with cf.ProcessPoolExecutor(workers, mp_context=_mp_context()) as ex:
@@ -111,13 +112,13 @@ def build_library(robot, params: ReferenceParams, progress: bool = True) -> Refe
             )
             walk_res, stand_res = None, None
             bar = _Progress(len(commands) + len(stand_args), progress)
-    if walk_res is None:
+    if walk_res is None or stand_res is None:  # (both or neither)
         walk_res, stand_res = [], []
         for a in walk_args:
             walk_res.append(_walk_task(a))
             bar.update("walking")
-        for a in stand_args:
-            stand_res.append(_stand_task(a))
+        for st in stand_args:
+            stand_res.append(_stand_task(st))
             bar.update("standing")
 
     gshape = (len(wp.vx), len(wp.vy), len(wp.yaw_rate))

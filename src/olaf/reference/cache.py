@@ -30,7 +30,8 @@ def save_library(lib: ReferenceLibrary, path: Path) -> None:
     meta = {"key": lib.key, "params": to_dict(lib.params), "build_seconds": lib.build_seconds}
     arrays["meta"] = np.array(json.dumps(meta))
     with atomic_path(path) as tmp:  # a concurrent reader never sees a half-written file
-        np.savez(tmp, **arrays)
+        # numpy's stub: a **dict of arrays might hold savez's bool keyword allow_pickle
+        np.savez(tmp, **arrays)  # type: ignore[arg-type]
 
 
 def read_library(path: Path) -> ReferenceLibrary:
@@ -39,7 +40,7 @@ def read_library(path: Path) -> ReferenceLibrary:
         params = from_dict(ReferenceParams, meta["params"])
         walk = {k: z[f"walk/{k}"] for k in WALK_FIELDS}
         stand = {k: z[f"stand/{k}"] for k in STAND_FIELDS}
-        stats = {"walk": {}, "stand": {}}
+        stats: dict[str, dict[str, np.ndarray]] = {"walk": {}, "stand": {}}
         for name in z.files:
             if name.startswith("stats/"):
                 _, kind, k = name.split("/")

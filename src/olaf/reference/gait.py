@@ -141,7 +141,7 @@ class WalkCycle:
         self.pitch_strike = -s * params.heel_strike_angle
         self.pitch_off = s * params.toe_off_angle
         self.zmp_travel = s * params.zmp_travel if params.heel_toe else 0.0
-        self.zmp_correction = None
+        self.zmp_correction: lipm.FourierSeries | None = None
         self.n_lipm = n_lipm
         self._solve_com(n_lipm)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
+import numpy as np
 import torch
 
 from olaf.reference import path_frame as pf
@@ -100,6 +101,7 @@ class GridInterpolator:
         axes = range(len(self.axes))
         cells = [self._cell(coords[:, a], a, None if rate is None else rate[:, a]) for a in axes]
         if self.periodic:
+            assert phase is not None  # a periodic table is also indexed by the phase
             n = self.shape[-1]
             s = torch.remainder(phase, 1.0) * n
             i0 = torch.floor(s).long()
@@ -153,6 +155,7 @@ def angular_velocity(q: torch.Tensor, q_rate: torch.Tensor) -> torch.Tensor:
 class _Generator:
     kind: str
     command_names: tuple[str, ...]
+    axes: tuple[np.ndarray, ...]  # the library's command grids
 
     def __init__(self, lib: ReferenceLibrary, robot, device="cpu", dtype=torch.float32):
         self.library = lib
@@ -255,7 +258,7 @@ class StandGenerator(_Generator):
     """f(p_PF, g) for standing; g = (neck pitch, yaw, roll, torso roll, pitch, yaw, height)."""
 
     kind = "stand"
-    command_names = ("neck_pitch", "neck_yaw", "neck_roll")
+    command_names: tuple[str, ...] = ("neck_pitch", "neck_yaw", "neck_roll")
     command_names += ("torso_roll", "torso_pitch", "torso_yaw", "torso_height")
 
     def __init__(self, lib: ReferenceLibrary, robot, device="cpu", dtype=torch.float32):

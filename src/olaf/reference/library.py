@@ -44,9 +44,9 @@ class GeneratorError(RuntimeError):
 class ReferenceLibrary:
     key: str
     params: ReferenceParams
-    walk_axes: tuple[np.ndarray, np.ndarray, np.ndarray]  # vx, vy, yaw_rate grids
+    walk_axes: tuple[np.ndarray, ...]  # vx, vy, yaw_rate grids
     walk: dict[str, np.ndarray]  # field -> (n_vx, n_vy, n_yaw_rate, n_phase, dim)
-    stand_axes: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # roll, pitch, yaw, height
+    stand_axes: tuple[np.ndarray, ...]  # roll, pitch, yaw, height grids
     stand: dict[str, np.ndarray]  # field -> (n_roll, n_pitch, n_yaw, n_height, dim)
     stats: dict  # per-grid-point diagnostics and their worst cases
     build_seconds: float = 0.0

@@ -100,11 +100,14 @@ def step_path_frame(
     worlds do): then only that update is computed, and walking needs no feet (None)."""
     if isinstance(walking, bool):
         if walking:
+            assert v_path is not None
             new = integrate_walking(state, v_path, dt)
         else:
+            assert foot_pos is not None and foot_quat is not None
             mid, heading = feet_midpoint_heading(foot_pos, foot_quat)
             new = converge_standing(state, mid, heading, dt, params.time_constant)
     else:
+        assert v_path is not None and foot_pos is not None and foot_quat is not None
         walked = integrate_walking(state, v_path, dt)
         mid, heading = feet_midpoint_heading(foot_pos, foot_quat)
         stood = converge_standing(state, mid, heading, dt, params.time_constant)

@@ -14,6 +14,7 @@ import os
 import re
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import torch
 
@@ -49,7 +50,7 @@ def code_revision() -> str:
 
         return f"olaf-rl {version('olaf-rl')}"
     try:
-        run = dict(cwd=SOURCE_TREE, capture_output=True, text=True, timeout=10)
+        run: dict[str, Any] = dict(cwd=SOURCE_TREE, capture_output=True, text=True, timeout=10)
         head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], **run)
         if head.returncode != 0:
             return "unknown"

@@ -53,8 +53,8 @@ def actor_from_checkpoint(data: dict, samples: int = 64):
 
     infos = data["infos"]
     dim = sum(int(n) for _, n in infos["obs_layout"]["policy"])
-    obs = TensorDict({"policy": torch.zeros(1, dim)}, batch_size=[1])
-    actor = load_actor(data, obs, infos["num_actions"])
+    layout = TensorDict({"policy": torch.zeros(1, dim)}, batch_size=[1])
+    actor = load_actor(data, layout, infos["num_actions"])
     g = torch.Generator().manual_seed(0)
     obs = torch.randn(samples, dim, generator=g)
     norm = actor.obs_normalizer
@@ -94,7 +94,8 @@ class ExportedPolicy(nn.Module):
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         actions = self.mlp(obs)
         clipped = torch.clamp(actions, -self.action_clip, self.action_clip)
-        return actions, self.q_default + self.action_scale * clipped
+        # torch types a buffer read as an attribute as Tensor | Module (Module.__getattr__)
+        return actions, self.q_default + self.action_scale * clipped  # type: ignore[operator]
 
 
 def policy_metadata(infos: dict, actor) -> dict:

@@ -31,6 +31,7 @@ import statistics
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import torch
 import torch.distributed as dist
@@ -131,6 +132,7 @@ class OlafLogger(Logger):
                 f.write(text)
 
     purge_step: int | None = None  # a resume: the first iteration that is logged again
+    writer: Any  # rsl-rl's log writer (a SummaryWriter for tensorboard) or None; rsl-rl sets it
 
     def init_logging_writer(self) -> None:
         buf = io.StringIO()
@@ -318,9 +320,9 @@ class OlafRunner(OnPolicyRunner):
         data = self.alg.save()
         data["iter"] = self.current_learning_iteration  # rsl-rl's 0-based index of the last one
         data["infos"] = {**self.infos, **self.run_record(), **(infos or {})}
-        path = save_atomic(data, out)
+        saved = save_atomic(data, out)
         self._saved_done = done
-        return path
+        return saved
 
     def load_state(self, data: dict) -> None:
         """Resume from a loaded checkpoint dict: weights, normalizers, optimizer, iteration."""

@@ -15,6 +15,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import overload
 
 os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")  # rsl-rl imports GitPython
 
@@ -100,6 +101,10 @@ def resolve_configs(overrides: list[str]) -> tuple[TaskCfg, TrainCfg, tuple[Path
     return task, dataclasses.replace(train, resume=str(ckpt)), (ckpt, data)
 
 
+@overload
+def on_this_machine(cfg: TrainCfg) -> TrainCfg: ...
+@overload
+def on_this_machine(cfg: TaskCfg) -> TaskCfg: ...
 def on_this_machine(cfg: TrainCfg | TaskCfg) -> TrainCfg | TaskCfg:
     """A stored config with its device back at "auto": a run records the device it was started
     on (a resolved "cpu" or "cuda:0"), but where it continues is this machine's, so a run begun
@@ -212,7 +217,7 @@ def main(argv: list[str]) -> int:
                 "resume that, or copy the older one into a new directory first"
             )
 
-    run_dir = None
+    run_dir: Path | None = None  # the main rank's
     if main_rank:
         run_dir = run_dir_of(resume[0]) if resume else new_run_dir(train, task_cfg.name)
 
@@ -231,6 +236,7 @@ def main(argv: list[str]) -> int:
             print(
                 f"[{task_cfg.name}] resuming {resume[0]} after iteration {runner.iterations_done}"
             )
+            assert run_dir is not None
             lost = iterations_logged(run_dir) - runner.iterations_done
             if lost > 0:
                 print(
@@ -244,8 +250,8 @@ def main(argv: list[str]) -> int:
             print(stats.line(task_cfg.name), flush=True)
             infos["pretrain"] = dataclasses.asdict(stats)
     if main_rank:  # written once a resumed checkpoint is known to fit
+        assert run_dir is not None
         save_yaml({"task": task_cfg, "train": train}, run_dir / "config.yaml")
-    if main_rank:
         print(
             f"[{task_cfg.name}] run directory {run_dir} (tensorboard --logdir {run_dir.parent})",
             flush=True,
@@ -263,6 +269,7 @@ def main(argv: list[str]) -> int:
             )
             print(f"[{task_cfg.name}] all {dist_info.world_size} ranks {state}")
     if main_rank:
+        assert run_dir is not None
         ckpt = newest_checkpoint(run_dir)
         verb = "stopped" if outcome == "stopped" else "finished"
         print(

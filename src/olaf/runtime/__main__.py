@@ -72,6 +72,7 @@ def main(argv=None) -> int:
                 raise PolicyError(f"{f}: a second {p.kind} policy")
             policies[p.kind] = p
         idle_loops = ["breathing", "eye_idle", "arm_idle", "neck_idle"]
+        source: IdleSource | KeyboardSource | ShowScript
         if args.show == "idle":
             source = IdleSource(duration=args.duration or 10.0, background=idle_loops)
         elif args.show == "keyboard":
@@ -115,8 +116,8 @@ def main(argv=None) -> int:
             s = rt.run(args.duration)
     else:
         s = rt.run(args.duration)
-    for e in s.events:
-        print(f"  {e.time:7.2f} s  {e.type:16s} {e.name} {e.detail}".rstrip())
+    for ev in s.events:
+        print(f"  {ev.time:7.2f} s  {ev.type:16s} {ev.name} {ev.detail}".rstrip())
     commanded, travelled = walked_distance(rt.log)
     if commanded > 0:
         print(

@@ -317,7 +317,7 @@ class AnimationEngine:
     background: list[str] = field(default_factory=list)
     mapping: JoystickMapping = field(default_factory=JoystickMapping)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in self.background:
             self._clip(name)
         self.active: list[_Active] = []

@@ -24,6 +24,7 @@ linearly to the new values over ``ramp`` seconds (default 0.3) and holds them th
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -169,14 +170,14 @@ class KeyboardSource:
     None: only what ``press`` feeds (tests, other front ends)."""
 
     clips: list[str] = field(default_factory=list)
-    keys: object = None
+    keys: Callable[[], Iterable[str]] | None = None
     hold_s: float = 0.7  # past the usual key-repeat delay (0.5-0.66 s), so a held key holds
     rate: float = 4.0
     duration: float = 3600.0
     background: list[str] = field(default_factory=list)
     name: str = "keyboard"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         self._last_press: dict[str, float] = {}  # axis -> (time of its last press)
         self._target: dict[str, float] = {}
         self._value = {a: 0.0 for pair in AXES.values() for a in pair}

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 from types import SimpleNamespace
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -118,7 +119,7 @@ class MujocoEnvView:
         policy_group = dataclasses.replace(task_cfg.observations["policy"], noise=False)
         self._data = None
         self.state = None
-        self.observations = None
+        self.observations: ObservationManager | None = None
         self._policy_group = policy_group
 
     # ---------------------------------------------------------------------------------------
@@ -137,13 +138,13 @@ class MujocoEnvView:
     def read(self, data: mujoco.MjData) -> None:
         """The measured state (``self.state``), by OlafEnv's own code."""
         self.load(data)
-        OlafEnv.read_state(self)
+        OlafEnv.read_state(cast(OlafEnv, self))  # env-like: see the module docstring
 
     def advance(self, data: mujoco.MjData) -> None:
         """Gait phase and path frame after a physics step, by OlafEnv's own code (walking
         integrates the commanded path velocity, standing converges to the feet)."""
         self.load(data)
-        OlafEnv.advance_phase_and_path_frame(self)
+        OlafEnv.advance_phase_and_path_frame(cast(OlafEnv, self))
 
     def state_on_reference(self, ref, frame: torch.Tensor):
         """qpos, qvel (numpy) of the robot exactly on a reference, as training resets do."""

@@ -109,3 +109,4 @@ def write_rerun(runtime, path: str | Path | None = None, spawn: bool = False) ->
         text = " ".join(x for x in (e.type, e.name, e.detail) if x)
         rec.log("runtime/events", rr.TextLog(text, level="INFO"))
     log.close()
+    return log.viewer_problem

@@ -13,6 +13,7 @@ import torch
 
 from olaf import worlds as W
 from olaf.actuators import PARAM_NAMES
+from olaf.sim.views import NativeViews, SimViews
 
 
 def set_solver_limits(model, iterations: int | None, ls_iterations: int | None) -> None:
@@ -32,6 +33,7 @@ class SimulatorBase:
     _host_steps: int
     _ids_cache: dict[tuple[int, ...], torch.Tensor]
     _field_defaults: dict[str, torch.Tensor]
+    views: SimViews | NativeViews  # the backend's (module docstring)
 
     def _init_common(
         self,

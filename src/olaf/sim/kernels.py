@@ -4,6 +4,8 @@ All of them run inside the captured policy step, so they read device arrays only
 the host anything.
 """
 
+from typing import no_type_check
+
 import warp as wp
 
 # Geom roles (bit flags), set per geom once from the robot's name maps.
@@ -14,6 +16,11 @@ TERMINATION = 8  # torso, head, upper legs, arms: ground contact ends an episode
 
 _CONTACT_CONSTRAINT = 1  # mjw.ContactType.CONSTRAINT: a contact the solver acts on
 
+# Kernels are Warp code, not Python: their parameters are annotated with Warp's array(dtype=...)
+# calls and value types, which are no static types, and Warp's stubs cannot type kernel bodies,
+# so each @wp.kernel (and the @wp.func taking a spatial_vector) is also @no_type_check (which
+# only sets an attribute Warp never reads) to keep mypy out of them.
+
 
 @wp.func
 def touches(role1: int, role2: int, a: int, b: int) -> bool:
@@ -22,6 +29,7 @@ def touches(role1: int, role2: int, a: int, b: int) -> bool:
 
 
 @wp.kernel
+@no_type_check
 def contact_flags(
     nacon: wp.array(dtype=int),
     contact_geom: wp.array(dtype=wp.vec2i),
@@ -59,6 +67,7 @@ def contact_flags(
 
 
 @wp.func
+@no_type_check
 def point_velocity_z(cvel: wp.spatial_vector, point: wp.vec3, com: wp.vec3) -> float:
     """Vertical velocity of a point of a body from MuJoCo's com-based cvel = [omega; v_com]."""
     omega = wp.spatial_top(cvel)
@@ -67,6 +76,7 @@ def point_velocity_z(cvel: wp.spatial_vector, point: wp.vec3, com: wp.vec3) -> f
 
 
 @wp.kernel
+@no_type_check
 def foot_velocity(
     first: bool,
     init: bool,
@@ -105,6 +115,7 @@ def foot_velocity(
 
 
 @wp.kernel
+@no_type_check
 def check_health(
     nq: int,
     nv: int,
@@ -132,5 +143,6 @@ def check_health(
 
 
 @wp.kernel
+@no_type_check
 def count_step(step_count: wp.array(dtype=int)):
     step_count[0] = step_count[0] + 1

@@ -36,6 +36,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from typing import no_type_check
 
 import mujoco
 import numpy as np
@@ -210,9 +211,9 @@ def substep_contacts(
     """Contacts found at any substep: foot / ground (n, 2), foot / foot (n,) and a termination
     body / ground (n,)."""
     return (
-        (sensor[:, :, layout.foot_ground] > 0).any(axis=1),
-        (sensor[:, :, layout.foot_foot] > 0).any(axis=1),
-        (sensor[:, :, layout.termination] > 0).any(axis=(1, 2)),
+        np.any(sensor[:, :, layout.foot_ground] > 0, axis=1),
+        np.any(sensor[:, :, layout.foot_foot] > 0, axis=1),
+        np.any(sensor[:, :, layout.termination] > 0, axis=(1, 2)),
     )
 
 
@@ -228,9 +229,15 @@ def foot_dv_sums(
 
 # ---------------------------------------------------------------------------------------------
 # The pipeline's own math on the recorded substeps (Warp's CPU device, one launch each).
+#
+# Kernels are Warp code, not Python: their parameters are annotated with Warp's array(dtype=...)
+# calls, which are no static types, and Warp's stubs cannot type kernel bodies, so each
+# @wp.kernel is also @no_type_check (which only sets an attribute Warp never reads) to keep mypy
+# out of them.
 
 
 @wp.kernel
+@no_type_check
 def derating_violations(
     torque: wp.array3d(dtype=float),  # (n, decimation, nact) applied at +-tau_max
     joint_vel: wp.array3d(dtype=float),  # (n, decimation, nact) at the start of each substep
@@ -250,6 +257,7 @@ def derating_violations(
 
 
 @wp.kernel
+@no_type_check
 def derated_band(
     joint_vel: wp.array2d(dtype=float),  # (n, nact)
     tau_max: wp.array2d(dtype=float),
@@ -266,6 +274,7 @@ def derated_band(
 
 
 @wp.kernel
+@no_type_check
 def thermal_substeps(
     dt: float,
     torque: wp.array3d(dtype=float),  # (n, decimation, nact) applied torques

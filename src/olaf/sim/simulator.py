@@ -154,7 +154,7 @@ class Simulator(SimulatorBase):
 
         self.runner = GraphRunner(self.device, self.torch_device)
         all_worlds = torch.arange(self.num_worlds, device=self.torch_device)
-        self.graph = None
+        self.graph: wp.Graph | None = None
         self._const_graphs: dict[int, wp.Graph] = {}
         self.reset(all_worlds)
         if use_graph:

@@ -500,7 +500,10 @@ def test_a_push_is_a_horizontal_90_to_150_n_shove_for_a_tenth_of_a_second(env):
 
 
 def test_walking_commands_stand_still_with_their_probability_and_keep_the_neck_moving():
-    from olaf.managers.command import VELOCITY, CommandManager
+    from olaf.kinds import Walk
+    from olaf.managers.command import CommandManager
+
+    VELOCITY = Walk.velocity
 
     cfg = load_task("olaf_walk").commands
     assert 0.0 < cfg.zero_probability < 0.5

@@ -79,6 +79,10 @@ class TaskKind:
         """The path frame after a physics step (``env``: an OlafEnv or the runtime's view)."""
         raise NotImplementedError
 
+    def path_velocity(self, g: torch.Tensor) -> torch.Tensor | None:
+        """The commanded path velocity (vx, vy, yaw rate) in g, or None where g commands none."""
+        return None
+
 
 class Walk(TaskKind):
     name = "walk"
@@ -101,6 +105,9 @@ class Walk(TaskKind):
 
     def start_phase(self, n, device):
         return torch.rand(n, device=device)
+
+    def path_velocity(self, g):
+        return g[:, self.velocity]
 
     def next_phase(self, phase, dt, generator):
         return torch.remainder(phase + dt / generator.period, 1.0)

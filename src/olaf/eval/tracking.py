@@ -20,7 +20,7 @@ from olaf.config import count, finite, non_negative, positive
 from olaf.eval import metrics, report
 from olaf.eval.common import Policy, Recorder, rollout
 from olaf.eval.paper import TRACKING as PAPER
-from olaf.managers.command import VELOCITY, sweep_command
+from olaf.managers.command import sweep_command
 
 SPEED_FLOOR_M_S = 0.1  # issue: walking torso velocity within 0.1 m/s of the command on average
 
@@ -40,18 +40,17 @@ def evaluate(policy: Policy, args) -> dict:
         lo, hi = env.commands.low, env.commands.high
         command = lambda t: sweep_command(lo, hi, t, args.sweep_seconds)  # noqa: E731
     rec = Recorder()
-    walk = env.kind == "walk"
 
     def record(env, terminated, truncated):
         s = env.state
         extra = {}
-        if walk:
-            g = env.commands.command
+        v_path = env.task_kind.path_velocity(env.commands.command)
+        if v_path is not None:  # walking: how well the torso follows the commanded path
             extra = {
                 "v_xy": s.torso_lin_vel_p[:, :2],
-                "g_xy": g[:, VELOCITY][:, :2],
+                "g_xy": v_path[:, :2],
                 "yaw_rate": s.torso_ang_vel_p[:, 2],
-                "g_yaw": g[:, VELOCITY][:, 2],
+                "g_yaw": v_path[:, 2],
             }
         rec.add(
             g=env.commands.command,
@@ -88,7 +87,7 @@ def evaluate(policy: Policy, args) -> dict:
         "paper_deg": PAPER[env.kind],
     }
     series = {"step_mean_err_deg": np.degrees(a["err"].mean(axis=2))[:, 0]}
-    if walk:
+    if "v_xy" in a:  # a kind that commands a path velocity (walking)
         window = int(round(env.reference.period / env.dt))
         result["velocity"] = metrics.velocity_tracking(
             a["v_xy"], a["g_xy"], a["yaw_rate"], a["g_yaw"], valid, window

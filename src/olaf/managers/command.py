@@ -15,12 +15,11 @@ import torch
 
 from olaf import worlds as W
 from olaf.config import ConfigError
-from olaf.kinds import TaskKind, Walk
+from olaf.kinds import TaskKind
 
 # g_t's layout per policy (olaf.kinds). Standing: neck targets, torso orientation (roll,
 # pitch, yaw relative to the path frame), torso height. Walking: neck targets, path velocity
 # (in the path frame).
-VELOCITY = Walk.velocity  # walking: where the path velocity sits in g
 
 
 class CommandManager:

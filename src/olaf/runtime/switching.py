@@ -25,10 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from olaf.kinds import COMMAND_NAMES
+from olaf.kinds import COMMAND_NAMES, Walk
 
 POSTURE_SLICE = slice(3, 7)  # standing g: torso roll, pitch, yaw, height
-VELOCITY_SLICE = slice(3, 6)  # walking g: vx, vy, yaw rate
+VELOCITY_SLICE = Walk.velocity  # walking g: vx, vy, yaw rate
 
 
 def rpy_of_quat(q: torch.Tensor) -> torch.Tensor:

@@ -366,10 +366,10 @@ def test_a_joint_term_acts_on_the_joints_its_selection_names():
 @pytest.mark.parametrize(
     "joints, message",
     [
-        ("left_elbow", "selects no backbone joint"),
-        (["left_knee", "tail"], r"unknown backbone joint\(s\) \['tail'\]"),
+        ("left_elbow", "selects no backbone joints"),
+        (["left_knee", "tail"], r"unknown backbone joints \['tail'\]"),
         ("(", "is not a group or a pattern"),
-        (3, "expected a group name, a list of joint names or a pattern"),
+        (3, "expected a group name, a list of names or a pattern"),
     ],
 )
 def test_a_bad_joint_selection_is_one_line_naming_the_term(joints, message):
@@ -440,7 +440,7 @@ def test_a_body_term_acts_on_the_bodies_its_selection_names():
     for bodies, expected in ((".*_foot", [1.0, 2.0]), (["right_foot"], [0.0, 1.0])):
         m = RewardManager({"up": TermCfg(weight=1.0, func=func, params={"bodies": bodies})}, env)
         torch.testing.assert_close(m.compute(), torch.tensor(expected) * 0.02)
-    with pytest.raises(ConfigError, match=r"unknown body\(ies\) \['tail'\]"):
+    with pytest.raises(ConfigError, match=r"unknown bodies \['tail'\]"):
         RewardManager({"up": TermCfg(weight=1.0, func=func, params={"bodies": ["tail"]})}, env)
-    with pytest.raises(ConfigError, match="'.*_fin' selects no body"):
+    with pytest.raises(ConfigError, match="'.*_fin' selects no bodies"):
         RewardManager({"up": TermCfg(weight=1.0, func=func, params={"bodies": ".*_fin"})}, env)

@@ -30,37 +30,39 @@ JointIds = Annotated[torch.Tensor, JOINT_SELECTION]
 BodyIds = Annotated[torch.Tensor, BODY_SELECTION]
 
 
-def joint_names(robot, selection: str | list[str] | tuple[str, ...], where: str) -> list[str]:
-    """The backbone joints a selection names, in backbone order."""
-    backbone = list(robot.groups["backbone"])
+def pick_names(
+    candidates: list[str], selection, where: str, what: str, groups: dict | None = None
+) -> list[str]:
+    """The ``candidates`` a selection names, in their order: a group of ``groups``, a list of
+    names, or a regular expression matched against whole names. ``what``: the plural in the
+    error messages ("backbone joints", "bodies")."""
     if isinstance(selection, str):
-        if selection in robot.groups:
-            chosen = set(robot.groups[selection])
+        if groups is not None and selection in groups:
+            chosen = set(groups[selection])
         else:
             try:
                 pattern = re.compile(selection)
             except re.error as e:
-                raise ConfigError(
-                    f"{where}: {selection!r} is not a group or a pattern ({e})"
-                ) from None
-            chosen = {j for j in backbone if pattern.fullmatch(j)}
-    elif isinstance(selection, (list, tuple)) and all(isinstance(j, str) for j in selection):
-        unknown = [j for j in selection if j not in backbone]
+                kinds = "a group or a pattern" if groups is not None else "a name or a pattern"
+                raise ConfigError(f"{where}: {selection!r} is not {kinds} ({e})") from None
+            chosen = {c for c in candidates if pattern.fullmatch(c)}
+    elif isinstance(selection, (list, tuple)) and all(isinstance(c, str) for c in selection):
+        unknown = [c for c in selection if c not in candidates]
         if unknown:
-            raise ConfigError(
-                f"{where}: unknown backbone joint(s) {unknown}; joints: {', '.join(backbone)}"
-            )
+            raise ConfigError(f"{where}: unknown {what} {unknown}; {what}: {', '.join(candidates)}")
         chosen = set(selection)
     else:
-        raise ConfigError(
-            f"{where}: expected a group name, a list of joint names or a pattern, got {selection!r}"
+        forms = (
+            "a group name, a list of names or a pattern"
+            if groups
+            else "a list of names or a pattern"
         )
-    names = [j for j in backbone if j in chosen]
+        raise ConfigError(f"{where}: expected {forms}, got {selection!r}")
+    names = [c for c in candidates if c in chosen]
     if not names:
-        groups = ", ".join(g for g in robot.groups if set(robot.groups[g]) <= set(backbone))
+        offered = f"groups: {', '.join(groups)}; " if groups else ""
         raise ConfigError(
-            f"{where}: {selection!r} selects no backbone joint (groups: {groups}; or joint "
-            "names, or a pattern over them)"
+            f"{where}: {selection!r} selects no {what} ({offered}or names, or a pattern over them)"
         )
     return names
 
@@ -68,35 +70,13 @@ def joint_names(robot, selection: str | list[str] | tuple[str, ...], where: str)
 def select_joints(robot, selection, device, where: str) -> torch.Tensor:
     """The backbone indices of a selection (a long tensor on ``device``)."""
     backbone = list(robot.groups["backbone"])
-    names = joint_names(robot, selection, where)
+    within = {g: j for g, j in robot.groups.items() if set(j) <= set(backbone)}
+    names = pick_names(backbone, selection, where, "backbone joints", within)
     return torch.tensor([backbone.index(j) for j in names], dtype=torch.long, device=device)
-
-
-def body_names(robot, selection: str | list[str] | tuple[str, ...], where: str) -> list[str]:
-    """The bodies a selection names, in the model's order."""
-    model = robot.model
-    names = [model.body(i).name for i in range(model.nbody)]
-    if isinstance(selection, str):
-        try:
-            pattern = re.compile(selection)
-        except re.error as e:
-            raise ConfigError(
-                f"{where}: {selection!r} is not a body name or a pattern ({e})"
-            ) from None
-        chosen = [b for b in names if pattern.fullmatch(b)]
-    elif isinstance(selection, (list, tuple)) and all(isinstance(b, str) for b in selection):
-        unknown = [b for b in selection if b not in names]
-        if unknown:
-            raise ConfigError(f"{where}: unknown body(ies) {unknown}; bodies: {', '.join(names)}")
-        chosen = [b for b in names if b in selection]
-    else:
-        raise ConfigError(f"{where}: expected a list of body names or a pattern, got {selection!r}")
-    if not chosen:
-        raise ConfigError(f"{where}: {selection!r} selects no body; bodies: {', '.join(names)}")
-    return chosen
 
 
 def select_bodies(robot, selection, device, where: str) -> torch.Tensor:
     """The MuJoCo body ids of a selection (a long tensor on ``device``)."""
-    ids = [robot.model.body(b).id for b in body_names(robot, selection, where)]
-    return torch.tensor(ids, dtype=torch.long, device=device)
+    model = robot.model
+    names = pick_names([model.body(i).name for i in range(model.nbody)], selection, where, "bodies")
+    return torch.tensor([model.body(b).id for b in names], dtype=torch.long, device=device)

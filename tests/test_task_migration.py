@@ -2,10 +2,13 @@
 stored by older code comes back through an explicit migration keyed by its version."""
 
 import pytest
+import torch
+from conftest import trained_run
 
-from olaf.config import ConfigError, load_yaml, to_dict
+from olaf.config import ConfigError, from_dict, load_yaml, to_dict
 from olaf.paths import ENVS_DIR
-from olaf.rl.checkpoint import load_checkpoint, task_config
+from olaf.rl.checkpoint import load_checkpoint, newest_checkpoint, task_config
+from olaf.rl.train import resolve_configs
 from olaf.task_migration import TASK_CONFIG_VERSION, migrate_task_config
 from olaf.tasks import TaskCfg, load_task, stored_task
 
@@ -70,3 +73,16 @@ def test_the_shipped_policies_stored_before_the_version_key_still_load():
     cfg = task_config(data, [])
     assert cfg.rewards["neck_joint_position"].params == {"joints": "neck"}
     assert cfg.commands.smoothing_s == data["infos"]["config"]["task"]["commands"]["smoothing_s"]
+
+
+def test_a_run_saved_by_version_1_code_resumes_on_the_task_it_was_trained_on(
+    tmp_path_factory, tmp_path
+):
+    run_dir, _ = trained_run(tmp_path_factory, "olaf_stand")
+    data = torch.load(newest_checkpoint(run_dir), map_location="cpu", weights_only=False)
+    today = from_dict(TaskCfg, data["infos"]["config"]["task"])
+    data["infos"]["config"]["task"] = _as_version_1(today)
+    torch.save(data, tmp_path / "model_2.pt")
+    task, _, _ = resolve_configs([f"resume={tmp_path}"])
+    assert task.rewards == today.rewards and task.observations == today.observations
+    assert task.commands.smoothing_s == 0.0  # the key version 1 lacked: g_t jumped then

@@ -21,7 +21,7 @@ import torch
 
 os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")  # rsl-rl imports GitPython
 
-from olaf.config import apply_overrides, from_dict, load_yaml
+from olaf.config import apply_overrides, load_yaml
 from olaf.env import OlafEnv
 from olaf.managers.command import nominal_command as nominal_of_ranges
 from olaf.rl.checkpoint import (
@@ -32,7 +32,7 @@ from olaf.rl.checkpoint import (
     task_config,
 )
 from olaf.rl.export import load_actor, read_torchscript
-from olaf.tasks import TaskCfg, load_task
+from olaf.tasks import load_task, stored_task
 
 RANDOMIZATION_EVENTS = (
     "randomize_friction",
@@ -133,7 +133,7 @@ def _config_near(path: Path, task: str):
     for d in (path.parent, path.parent.parent):
         f = d / "config.yaml"
         if f.exists():
-            return from_dict(TaskCfg, load_yaml(f)["task"])
+            return stored_task(load_yaml(f)["task"])
     print(f"note: no config.yaml near {path}; using envs/{task}.yaml", file=sys.stderr)
     return load_task(task)
 

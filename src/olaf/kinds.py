@@ -12,7 +12,8 @@ owns:
 - the gait phase: where an episode starts it and how it advances (``start_phase``,
   ``next_phase``);
 - the path frame's update (``step_path_frame``: walking integrates the commanded path
-  velocity, standing converges to the feet).
+  velocity, standing converges to the feet), and which part of g_t is a path velocity
+  (``path_velocity``: none for standing).
 
 The environment, the command manager and the runtime call these and never test a kind's name.
 """

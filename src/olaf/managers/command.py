@@ -17,12 +17,12 @@ from olaf import worlds as W
 from olaf.config import ConfigError
 from olaf.kinds import TaskKind
 
-# g_t's layout per policy (olaf.kinds). Standing: neck targets, torso orientation (roll,
-# pitch, yaw relative to the path frame), torso height. Walking: neck targets, path velocity
-# (in the path frame).
-
 
 class CommandManager:
+    """g_t per world, laid out as the task kind says (``olaf.kinds``). Standing: neck targets,
+    torso orientation (roll, pitch, yaw relative to the path frame), torso height. Walking: neck
+    targets, path velocity (in the path frame)."""
+
     def __init__(self, cfg, kind: TaskKind, num_envs: int, device):
         names = kind.command_names
         missing = [n for n in names if n not in cfg.ranges]

@@ -258,15 +258,14 @@ def task_path(name: str):
     return path
 
 
-def stored_task(stored: dict) -> TaskCfg:
-    """A task config stored by a checkpoint or an export, from any earlier version of the code
-    (``olaf.task_migration``); ConfigError if it does not fit."""
+def stored_task(stored: dict, source: str = "the checkpoint") -> TaskCfg:
+    """A task config stored by a checkpoint, an export or a run's config.yaml (``source``, for
+    the message), from any earlier version of the code (``olaf.task_migration``); ConfigError
+    if it does not fit."""
     try:
         return from_dict(TaskCfg, migrate_task_config(stored))
     except ValueError as e:  # (ConfigError is one)
-        raise ConfigError(
-            f"task config stored in the checkpoint does not fit this code: {e}"
-        ) from None
+        raise ConfigError(f"task config stored in {source} does not fit this code: {e}") from None
 
 
 def load_task(name: str, overrides=()) -> TaskCfg:

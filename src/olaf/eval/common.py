@@ -133,7 +133,7 @@ def _config_near(path: Path, task: str):
     for d in (path.parent, path.parent.parent):
         f = d / "config.yaml"
         if f.exists():
-            return stored_task(load_yaml(f)["task"])
+            return stored_task(load_yaml(f)["task"], str(f))
     print(f"note: no config.yaml near {path}; using envs/{task}.yaml", file=sys.stderr)
     return load_task(task)
 

@@ -34,9 +34,10 @@ def snake_case(name: str) -> str:
     return re.sub(r"(?<!^)(?=[A-Z])", "_", name).lower()
 
 
-def _takes_env_first(fn: Callable) -> bool:
+def _takes_env(fn: Callable, at: int = 0) -> bool:
+    """``env`` is the parameter at position ``at`` (0 for a function, 1 for ``__init__``)."""
     params = list(inspect.signature(fn).parameters)
-    return bool(params) and params[0] == "env"
+    return len(params) > at and params[at] == "env"
 
 
 def public_terms(module: ModuleType) -> dict[str, Callable | type]:
@@ -46,17 +47,11 @@ def public_terms(module: ModuleType) -> dict[str, Callable | type]:
     for name, obj in vars(module).items():
         if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:
             continue
-        if inspect.isfunction(obj) and _takes_env_first(obj):
+        if inspect.isfunction(obj) and _takes_env(obj):
             out[name] = obj
-        elif inspect.isclass(obj) and callable(obj) and "__call__" in vars(obj):
-            if _init_takes_env(obj):
-                out[snake_case(name)] = obj
+        elif inspect.isclass(obj) and "__call__" in vars(obj) and _takes_env(obj.__init__, 1):
+            out[snake_case(name)] = obj
     return out
-
-
-def _init_takes_env(cls: type[Any]) -> bool:
-    params = list(inspect.signature(cls.__init__).parameters)
-    return len(params) >= 2 and params[1] == "env"
 
 
 def _import_term(kind: str, name: str, spec: str) -> Callable | type:
@@ -80,8 +75,8 @@ def find_term(module: ModuleType, kind: str, name: str, func: str) -> Callable |
 def _signature(obj: Callable | type, leading: int) -> tuple[list[inspect.Parameter], dict]:
     """The parameters a config may set (after ``env`` and ``leading`` more), with their
     annotations resolved (the term modules use postponed annotations)."""
-    fn = obj.__init__ if inspect.isclass(obj) else obj
-    skip = (2 if inspect.isclass(obj) else 1) + (0 if inspect.isclass(obj) else leading)
+    # a class takes (self, env) when built, a function (env, *leading) when called
+    fn, skip = (obj.__init__, 2) if inspect.isclass(obj) else (obj, 1 + leading)
     try:
         hints = typing.get_type_hints(fn, include_extras=True)
     except Exception:  # a term annotated with names its module cannot resolve: no selections

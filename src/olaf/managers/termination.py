@@ -17,6 +17,7 @@ class TerminationManager:
             assert term is not None  # built (build=True)
             self._terms.append((name, term, t.time_out))
         self.names = [n for n, *_ in self._terms]
+        self._stateful = [term for _, term, _ in self._terms if term.stateful]
         self.last = {
             n: torch.zeros(env.num_envs, dtype=torch.bool, device=env.device) for n in self.names
         }
@@ -41,9 +42,8 @@ class TerminationManager:
 
     def reset(self, env_ids) -> None:
         """The state of the terms that keep some, for a selection of worlds."""
-        for _, term, _ in self._terms:
-            if term.stateful:
-                term.reset(env_ids)
+        for term in self._stateful:
+            term.reset(env_ids)
 
     def episode_flags(self) -> torch.Tensor:
         """(num_envs, terms) float: which terms hit this step (``Episode_Termination/<term>``,

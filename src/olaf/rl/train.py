@@ -43,8 +43,7 @@ from olaf.rl.checkpoint import (
 from olaf.rl.pretrain import pretrain_on_reference
 from olaf.rl.runner import OlafRunner, init_distributed, iterations_logged
 from olaf.rl.vecenv import OlafVecEnv
-from olaf.task_migration import migrate_task_config
-from olaf.tasks import TaskCfg, available_tasks, load_task
+from olaf.tasks import TaskCfg, available_tasks, load_task, stored_task
 from olaf.train_cfg import GPU_MAX_ITERATIONS, TrainCfg, max_iterations
 
 TRAIN_KEYS = tuple(f.name for f in dataclasses.fields(TrainCfg))
@@ -94,11 +93,11 @@ def resolve_configs(overrides: list[str]) -> tuple[TaskCfg, TrainCfg, tuple[Path
             f"{ckpt.name} was trained on task '{data['infos']['task']}', not '{asked[-1]}' "
             "(drop task= to resume it)"
         )
+    stored = stored_task(saved["task"], ckpt.name)  # from older versions of the code too
     try:
         train = apply_overrides(on_this_machine(from_dict(TrainCfg, saved["train"])), train_ov)
-        stored = from_dict(TaskCfg, migrate_task_config(saved["task"]))  # older versions too
         task = apply_overrides(on_this_machine(stored), task_ov)
-    except (ConfigError, ValueError) as e:
+    except ConfigError as e:
         raise ConfigError(f"config stored in {ckpt.name} does not fit this code: {e}") from None
     return task, dataclasses.replace(train, resume=str(ckpt)), (ckpt, data)
 

@@ -63,7 +63,7 @@ def task_config_of(policy) -> TaskCfg:
     stored = policy.metadata.raw.get("task_config")
     if stored is None:
         return load_task(policy.metadata.task)
-    return stored_task(stored)
+    return stored_task(stored, "the policy's metadata")
 
 
 @dataclass

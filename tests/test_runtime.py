@@ -127,13 +127,14 @@ def stand_layout(robot):
 
 
 def _layout(robot, task, view_cls):
-    from olaf.actuators import MujocoActuators
     from olaf.kinds import build_generator
+    from olaf.sim.native import NativeActuators
     from olaf.tasks import load_task
 
     cfg = load_task(task)
     gen = build_generator(robot, cfg.kind, cfg.reference, progress=False)
-    return view_cls(robot, robot.model, cfg, MujocoActuators(robot), 0.02, gen).layout
+    act = NativeActuators(robot)
+    return view_cls(robot, act.model, cfg, act, 0.02, gen).layout
 
 
 def test_torchscript_policy_loads_with_its_metadata(tmp_path, robot, walk_layout):
@@ -198,10 +199,10 @@ def test_policy_files_that_cannot_be_used_say_why(tmp_path, robot, walk_layout):
 def test_runtime_observation_is_the_training_observation(robot, task):
     """State from a training env (MuJoCo-Warp) copied into C MuJoCo gives the same policy
     observation through the runtime's view, term by term (noise off in both)."""
-    from olaf.actuators import MujocoActuators
     from olaf.env import OlafEnv
     from olaf.managers.observation import ObservationManager
     from olaf.runtime.observation import MujocoEnvView
+    from olaf.sim.native import NativeActuators
     from olaf.tasks import load_task
 
     cfg = load_task(task)
@@ -214,9 +215,9 @@ def test_runtime_observation_is_the_training_observation(robot, task):
     data.qpos[:] = v.qpos[0].double().numpy()
     data.qvel[:] = v.qvel[0].double().numpy()
     mujoco.mj_forward(env.robot.model, data)
-    act = MujocoActuators(env.robot)
-    act.pipeline.temperature[0] = v.temperature[0]
-    act.pipeline.torque_sq_mean[0] = env.sim.accum.torque_sq_mean[0]
+    act = NativeActuators(env.robot)
+    act.temperature[0] = v.temperature[0]
+    act.torque_sq_mean[0] = env.sim.accum.torque_sq_mean[0]
     view = MujocoEnvView(env.robot, env.robot.model, cfg, act, env.dt, env.reference)
     view.path_frame[:] = env.path_frame
     view.phase[:] = env.phase

@@ -9,8 +9,8 @@ import pytest
 import torch
 import warp as wp
 
-from olaf.actuators import MujocoActuators
 from olaf.sim import SimulationOverflowError, Simulator, check_graph
+from olaf.sim.native import NativeActuators
 
 
 @pytest.fixture
@@ -92,7 +92,8 @@ def test_inside_a_larger_capture_the_simulators_graphs_run_as_their_launches(fre
 
 
 def test_one_second_of_standing_matches_c_mujoco(robot):
-    """Same initial state and target sequence through the same pipeline: C MuJoCo (float64) and
+    """Same initial state and target sequence: C MuJoCo stepped from Python with the C
+    backend's native pipeline (float64, ``NativeActuators``, as the runtime steps it) and
     MuJoCo-Warp on CPU (float32) stay within 1e-4 m / 1e-3 rad over 1 s.
 
     The only differences are round-off (float32 vs float64, ~1e-7) passed through the contact
@@ -100,11 +101,11 @@ def test_one_second_of_standing_matches_c_mujoco(robot):
     bound is 1000x that and still 1/100 of the motion the targets cause (centimetres).
     """
     sim = Simulator(robot, 1, device="cpu")
-    m = robot.model
+    c_pipeline = NativeActuators(robot)
+    m = c_pipeline.model
     data = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, data, m.key("stand").id)
     mujoco.mj_forward(m, data)
-    c_pipeline = MujocoActuators(robot)
     c_pipeline.reset(data)
     q0 = robot.default_joint_pos("backbone")
     bend = np.array([0, 0, 1, 1, 1, 0] * 2 + [1, 1, 1], dtype=np.float64)  # pitch joints, neck
@@ -117,10 +118,9 @@ def test_one_second_of_standing_matches_c_mujoco(robot):
         q = sim.views.qpos[0].double().numpy()
         err_pos = max(err_pos, np.abs(q[:3] - data.qpos[:3]).max())
         err_q = max(err_q, np.abs(q[7:] - data.qpos[7:]).max())
-        err_tau = max(err_tau, np.abs(sim.accum.torque[0].numpy() - c_pipeline.torque).max())
-        err_temp = max(
-            err_temp, np.abs(sim.views.temperature[0].numpy() - c_pipeline.temperature).max()
-        )
+        tau, temp = c_pipeline.torque[0].numpy(), c_pipeline.temperature[0].numpy()
+        err_tau = max(err_tau, np.abs(sim.accum.torque[0].numpy() - tau).max())
+        err_temp = max(err_temp, np.abs(sim.views.temperature[0].numpy() - temp).max())
     assert np.abs(data.qpos[:3] - start).max() > 1e-3  # the targets did move the robot
     assert data.qpos[2] > 0.3  # still standing
     assert err_pos < 1e-4 and err_q < 1e-3, (err_pos, err_q)

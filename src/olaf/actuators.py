@@ -24,8 +24,9 @@ actuator (legs + neck, 15) and substep k = 0..11:
 
 The math lives once, in the ``@wp.func`` functions below, called by one fused kernel per substep
 (``actuator_substep``). The batched simulator launches that kernel inside its (captured) substep
-loop; ``MujocoActuators`` runs the SAME kernel on Warp's CPU device with one world for C MuJoCo
-(runtime, play, evaluation), on arrays copied from ``mujoco.MjData`` each substep.
+loop. C MuJoCo (``sim.backend=mujoco`` and the runtime) expresses the same steps as MuJoCo's own
+actuator dynamics and reuses these functions for the derating and the thermal model
+(``olaf.sim.native``).
 """
 
 from __future__ import annotations
@@ -34,7 +35,6 @@ import math
 from dataclasses import dataclass
 from typing import no_type_check
 
-import mujoco
 import numpy as np
 import torch
 import warp as wp
@@ -363,91 +363,3 @@ class ActuatorPipeline:
         for view in (self.torque, self.torque_sq_mean, self.temperature_rate):
             W.assign(view, world_ids, 0.0)
 
-
-class MujocoActuators:
-    """The pipeline for C MuJoCo (runtime, play, evaluation): one world, the same warp kernel.
-
-    Each substep copies qpos/qvel from ``mujoco.MjData`` into 1-world float32 warp arrays on the
-    CPU device, launches ``actuator_substep`` and writes the torques back into ``data.ctrl``.
-    """
-
-    def __init__(
-        self,
-        robot,
-        model: mujoco.MjModel | None = None,
-        decimation: int = DECIMATION,
-        lowpass_cutoff_hz: float | None = LOWPASS_CUTOFF_HZ,
-        params: dict[str, np.ndarray] | None = None,
-    ):
-        self.model = robot.model if model is None else model
-        self.index = ActuatorIndex.from_robot(robot)
-        params = pipeline_params(robot) if params is None else params
-        self._check_ctrlrange(params)
-        self.pipeline = ActuatorPipeline(
-            params,
-            self.index,
-            num_worlds=1,
-            physics_dt=self.model.opt.timestep,
-            device="cpu",
-            decimation=decimation,
-            lowpass_cutoff_hz=lowpass_cutoff_hz,
-        )
-        m = self.model
-        self._qpos = wp.zeros((1, m.nq), dtype=float, device="cpu")
-        self._qvel = wp.zeros((1, m.nv), dtype=float, device="cpu")
-        self._ctrl = wp.zeros((1, m.nu), dtype=float, device="cpu")
-        self._ids = torch.zeros(1, dtype=torch.long)
-
-    def _check_ctrlrange(self, params) -> None:
-        # MuJoCo clamps ctrl to ctrlrange; a range tighter than tau_max would make the applied
-        # torque differ from the one the thermal model integrates.
-        m, ids = self.model, self.index.ctrl_adr
-        limited = m.actuator_ctrllimited[ids].astype(bool)
-        tight = limited & (
-            m.actuator_ctrlrange[ids, 1] < np.asarray(params["tau_max"]) * (1 - 1e-6)
-        )
-        if tight.any():
-            raise ValueError(
-                f"ctrlrange of actuators {ids[tight].tolist()} is tighter than tau_max"
-            )
-
-    def reset(
-        self,
-        data: mujoco.MjData,
-        target: np.ndarray | None = None,
-        temperature: np.ndarray | None = None,
-    ):
-        """Hold ``target`` (default: current joint positions); temperature defaults to ambient."""
-        if target is None:
-            target = data.qpos[self.index.qpos_adr]
-        t = torch.as_tensor(np.asarray(target, dtype=np.float32)).reshape(1, -1)
-        temp = (
-            None
-            if temperature is None
-            else torch.as_tensor(np.asarray(temperature, dtype=np.float32)).reshape(1, -1)
-        )
-        self.pipeline.reset(self._ids, t, temp)
-
-    def substep(self, k: int, data: mujoco.MjData) -> None:
-        """Compute and write the torques of substep k from the current state (before mj_step)."""
-        self._qpos.numpy()[0] = data.qpos
-        self._qvel.numpy()[0] = data.qvel
-        self._ctrl.numpy()[0] = data.ctrl
-        self.pipeline.launch(k, self._qpos, self._qvel, self._ctrl)
-        data.ctrl[:] = self._ctrl.numpy()[0]
-
-    def step(self, data: mujoco.MjData, target: np.ndarray | None = None) -> None:
-        """One policy step: set the new targets, then decimation x (pipeline substep, mj_step)."""
-        if target is not None:
-            self.pipeline.targets[0] = torch.as_tensor(np.asarray(target, dtype=np.float32))
-        for k in range(self.pipeline.decimation):
-            self.substep(k, data)
-            mujoco.mj_step(self.model, data)
-
-    @property
-    def temperature(self) -> np.ndarray:
-        return self.pipeline.temperature[0].numpy().copy()
-
-    @property
-    def torque(self) -> np.ndarray:
-        return self.pipeline.torque[0].numpy().copy()

@@ -9,8 +9,9 @@ Each 50 Hz tick:
 3. The policy's observation, from the simulator, by the training code (``MujocoEnvView``);
    the exported policy (ONNX / TorchScript, ``Policy.load``) gives a_t and the PD targets.
 4. 12 physics substeps at 600 Hz: the backbone's first-order hold, 37.5 Hz low-pass, PD, torque
-   limits and thermal model (``olaf.actuators.MujocoActuators``, the training pipeline's own
-   kernel) and the show functions' servo loops in actuator space (``olaf.runtime.show``).
+   limits and thermal model as the C training backend runs them (``olaf.sim.native``: MuJoCo's
+   own actuator dynamics, ``NativeActuators``), and the show functions' servo loops in actuator
+   space (``olaf.runtime.show``).
 5. Gait phase and path frame advance (OlafEnv's code), the tick is logged.
 
 Per tick the runtime records g_t, the show-function targets (functional and actuator), the PD
@@ -26,7 +27,6 @@ import mujoco
 import numpy as np
 import torch
 
-from olaf.actuators import MujocoActuators
 from olaf.kinds import COMMAND_NAMES, build_generator
 from olaf.robot import load_robot
 from olaf.runtime.animation import (
@@ -43,7 +43,7 @@ from olaf.runtime.joystick import IdleSource
 from olaf.runtime.observation import MujocoEnvView, check_layout, check_term_scales
 from olaf.runtime.policy import Policy, PolicyError, ReferenceStandIn
 from olaf.runtime.records import RunSummary, TickLog, TickOutput
-from olaf.runtime.show import ServoGains, ShowController, with_show_motors
+from olaf.runtime.show import ServoGains, ShowController, show_motor_spec
 from olaf.runtime.show_maps import fit_show_maps, region_from_robot
 from olaf.runtime.switching import (
     POSTURE_SLICE,
@@ -53,6 +53,7 @@ from olaf.runtime.switching import (
     plan_switch,
     rates_for,
 )
+from olaf.sim.native import NativeActuators
 from olaf.tasks import TaskCfg, load_task, stored_task
 
 TASKS = {"stand": "olaf_stand", "walk": "olaf_walk"}
@@ -104,7 +105,8 @@ class Runtime:
     ):
         self.options = opt = options or RuntimeOptions()
         self.robot = robot = robot or load_robot()
-        self.model = with_show_motors(robot)
+        self.actuators = NativeActuators(robot, show_motor_spec(robot))
+        self.model = self.actuators.model
         self.data = mujoco.MjData(self.model)
         self.source = source or IdleSource()
         self.tasks = {k: load_task(t) for k, t in TASKS.items()}
@@ -114,7 +116,6 @@ class Runtime:
                 raise PolicyError(f"a {p.kind} policy was given as the {kind} policy")
             self.tasks[kind] = task_config_of(p)
         self.dt = self.tasks["stand"].sim.decimation * self.model.opt.timestep
-        self.actuators = MujocoActuators(robot, self.model)
         self.generators = {
             k: build_generator(robot, k, self.tasks[k].reference, progress=False) for k in TASKS
         }
@@ -159,7 +160,7 @@ class Runtime:
             ServoGains.from_robot(robot),
             feedforward=jaw_feedforward if opt.jaw_feedforward else None,
             costume=costume,
-            decimation=self.actuators.pipeline.decimation,
+            decimation=self.actuators.decimation,
         )
         self.limiters = {
             k: RateLimiter(rates_for(k), self.dt, np.zeros(len(COMMAND_NAMES[k]))) for k in TASKS
@@ -319,14 +320,16 @@ class Runtime:
         # physics: 12 substeps, backbone pipeline + show servos
         view = self.views[self.mode]
         view.contacts.clear()
-        self.actuators.pipeline.targets[0] = torch.as_tensor(targets, dtype=torch.float32)
+        self.actuators.set_targets(targets)
         z_ref = self._ref_torso_z
-        for k in range(self.actuators.pipeline.decimation):
-            self.actuators.substep(k, self.data)
+        for k in range(self.actuators.decimation):
+            self.actuators.before_substep(k, self.data)
             self.show.substep(k, self.data)
             if self.options.harness:
                 self._apply_harness(z_ref)
             mujoco.mj_step(self.model, self.data)
+            self.actuators.after_substep(k, self.data)
+        self.actuators.finish()
         # contacts of the last substep only (the policy does not observe them; logging does)
         view.contacts.accumulate(self.data)
 
@@ -397,7 +400,7 @@ class Runtime:
         L.torso_pos.append(d.xpos[self.torso].copy())
         L.torso_up.append(_torso_up(d, self.torso))
         L.path_frame.append(self.path_frame[0].double().numpy())
-        L.temperature.append(self.actuators.temperature)
+        L.temperature.append(self.actuators.temperature[0].numpy().copy())
         L.foot_vz.append(self._foot_vz())
         L.xpos.append(d.xpos.copy())
         L.xquat.append(d.xquat.copy())

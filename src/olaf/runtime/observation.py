@@ -5,7 +5,7 @@ expressed relative to the path frame) and the term functions of ``olaf.terms.obs
 assembled by ``ObservationManager`` (order, scale, clip). The runtime does not re-implement
 either. ``MujocoEnvView`` is an env-like object with batch 1 whose simulator views are torch
 tensors filled from ``mujoco.MjData`` and from the runtime's actuator pipeline
-(``olaf.actuators.MujocoActuators``); the training code runs on it unchanged. Only the policy
+(``olaf.sim.native.NativeActuators``); the training code runs on it unchanged. Only the policy
 group is built, with its noise off (a deployed policy sees the sensors, not training noise).
 
 If ``OlafEnv.read_state`` starts to need another simulator quantity, building the view fails
@@ -103,18 +103,18 @@ class MujocoEnvView:
             qvel=torch.zeros(1, model.nv, dtype=f32),
             site_xpos=torch.zeros(1, model.nsite, 3, dtype=f32),
             xquat=torch.zeros(1, model.nbody, 4, dtype=f32),
-            temperature=actuators.pipeline.temperature,  # torch views of the pipeline's state
+            temperature=actuators.temperature,  # torch views of the pipeline's state
         )
         accum = SimpleNamespace(
-            torque_sq_mean=actuators.pipeline.torque_sq_mean,
+            torque_sq_mean=actuators.torque_sq_mean,
             foot_contact=torch.zeros(1, 2, dtype=torch.bool),
             foot_foot_contact=torch.zeros(1, dtype=torch.bool),
             foot_dvz_sq_clipped=torch.zeros(1, 2),  # impact reward only; not observed
         )
         self.sim = SimpleNamespace(
-            views=views, accum=accum, pipeline=SimpleNamespace(params=actuators.pipeline.params)
+            views=views, accum=accum, pipeline=SimpleNamespace(params=actuators.params)
         )
-        p = actuators.pipeline.params  # nominal: the runtime does not randomize
+        p = actuators.params  # nominal: the runtime does not randomize
         self.thermal_model = {k: p[f"thermal_{k}"][0] for k in ("alpha", "beta", "T_ambient")}
         policy_group = dataclasses.replace(task_cfg.observations["policy"], noise=False)
         self._data = None

@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from olaf.robot import build_spec
 from olaf.runtime.costume import CostumeModel, JawFeedforward
 from olaf.runtime.mechanisms import JAW, SHOW_JOINTS, ShowMechanisms
 from olaf.runtime.show_maps import ShowMaps
@@ -71,7 +70,7 @@ class ShowController:
             ):
                 raise ValueError(
                     f"show actuator {m.actuator(i).name!r} must be a motor (ctrl = torque); "
-                    "build the model with olaf.runtime.show.with_show_motors"
+                    "build the model from olaf.runtime.show.show_motor_spec"
                 )
         self.jaw_dof = m.joint("jaw").dofadr[0]
         n = len(SHOW_JOINTS)
@@ -137,8 +136,8 @@ def set_show_motors(spec: mujoco.MjSpec, limit: float = 50.0) -> None:
         a.forcelimited = False
 
 
-def with_show_motors(robot) -> mujoco.MjModel:
+def show_motor_spec(robot) -> mujoco.MjSpec:
     """Olaf for the runtime: the same MJCF and parameters as training, show servos as motors."""
-    spec = build_spec(robot.xml_path, robot.params)
+    spec = robot.spec()
     set_show_motors(spec)
-    return spec.compile()
+    return spec

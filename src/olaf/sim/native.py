@@ -42,7 +42,14 @@ import mujoco
 import numpy as np
 import warp as wp
 
-from olaf.actuators import thermal_step, torque_speed_limit
+from olaf.actuators import (
+    DECIMATION,
+    LOWPASS_CUTOFF_HZ,
+    PARAM_NAMES,
+    pipeline_params,
+    thermal_step,
+    torque_speed_limit,
+)
 from olaf.robot import FEET, TERMINATION_BODIES
 
 # Relative slack of the derating check: the float32 clip against MuJoCo's float64 torque.
@@ -66,12 +73,17 @@ class NativeLayout:
 
 
 def native_spec(
-    robot, lowpass_cutoff_hz: float | None, gains: dict[str, np.ndarray]
+    robot,
+    lowpass_cutoff_hz: float | None,
+    gains: dict[str, np.ndarray],
+    spec: mujoco.MjSpec | None = None,
 ) -> tuple[mujoco.MjSpec, dict]:
     """The robot's MJCF (params applied) with the backbone as MuJoCo PD actuators, the show servos'
     kv on their joints, the Euler integrator and the recording sensors. ``gains``: the pipeline's
-    per-actuator kp, kd, tau_max (backbone order). Returns the spec and the sensor names."""
-    spec = robot.spec()
+    per-actuator kp, kd, tau_max (backbone order); ``spec``: the robot's spec to edit (default
+    ``robot.spec()``; the runtime's has the show servos as motors, whose kv is zero). Returns the
+    spec and the sensor names."""
+    spec = robot.spec() if spec is None else spec
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     backbone = robot.groups["backbone"]
     for i, name in enumerate(backbone):
@@ -90,13 +102,14 @@ def native_spec(
         a.ctrllimited = False
         a.forcelimited = True
         a.forcerange = [-tau, tau]
+    names: dict = {"torque": [], "joint_vel": [], "foot_vel": [], "foot_ground": [], "show_kv": []}
     for name in robot.groups["show"]:
         a = spec.actuator(name)
         kv = -float(a.biasprm[2])
         a.biasprm[2] = 0.0
         spec.joint(name).damping[0] += kv
+        names["show_kv"].append(kv)
 
-    names: dict = {"torque": [], "joint_vel": [], "foot_vel": [], "foot_ground": []}
     serial = itertools.count()
 
     def add(kind: str, **kw) -> str:
@@ -143,10 +156,13 @@ def native_spec(
 
 
 def native_model(
-    robot, lowpass_cutoff_hz: float | None, gains: dict[str, np.ndarray]
+    robot,
+    lowpass_cutoff_hz: float | None,
+    gains: dict[str, np.ndarray],
+    spec: mujoco.MjSpec | None = None,
 ) -> tuple[mujoco.MjModel, NativeLayout]:
     """Compile ``native_spec`` and find its addresses."""
-    spec, names = native_spec(robot, lowpass_cutoff_hz, gains)
+    spec, names = native_spec(robot, lowpass_cutoff_hz, gains, spec)
     m = spec.compile()
     if m.nhfielddata:  # a terrain: the heights exactly as the robot's model has them
         m.hfield_data[:] = robot.model.hfield_data
@@ -161,7 +177,7 @@ def native_model(
     actuators = np.array([m.actuator(n).id for n in robot.groups["backbone"]], dtype=np.int64)
     show = robot.groups["show"]
     show_dofs = np.array([m.joint(n).dofadr[0] for n in show], dtype=np.int64)
-    show_kv = np.array([-float(robot.model.actuator(n).biasprm[2]) for n in show])
+    show_kv = np.array(names["show_kv"])
     act = m.actuator_actadr[actuators]
     layout = NativeLayout(
         backbone_actuators=actuators,
@@ -300,3 +316,139 @@ def thermal_substeps(
     last_torque[w, i] = tau
     torque_sq_mean[w, i] = sq
     temperature_rate[w, i] = (t - t_start) / (dt * float(n))
+
+
+# ---------------------------------------------------------------------------------------------
+# One world stepped from Python.
+
+
+class NativeActuators:
+    """The C backend's actuator pipeline for one ``mujoco.MjData`` stepped from Python: the
+    runtime, whose show-function servo loops run between the substeps.
+
+    The model is ``native_model``'s (``self.model``; build the ``MjData`` from it) and the math is
+    ``MujocoSimulator``'s: the hold as the backbone's controls, low-pass and PD inside MuJoCo, the
+    thermal model from the applied torques (``thermal_substeps``). The derating is applied as that
+    simulator's exact re-run applies it: before a substep whose joint speeds reach a derated
+    band, ``forcerange`` is set to the band (``derated_band``); here no re-run is needed, since
+    each substep's speeds are known before it runs. Nominal parameters (the runtime does not
+    randomize).
+
+    Per policy step: ``set_targets``, then per substep ``before_substep``, ``mj_step``,
+    ``after_substep``, then ``finish`` (``step`` does it all when nothing runs in between).
+    ``temperature``, ``torque``, ``torque_sq_mean``, ``temperature_rate`` and ``params`` are
+    (1, nact) torch views, as the simulators' are.
+    """
+
+    def __init__(
+        self,
+        robot,
+        spec: mujoco.MjSpec | None = None,
+        decimation: int = DECIMATION,
+        lowpass_cutoff_hz: float | None = LOWPASS_CUTOFF_HZ,
+    ):
+        params = pipeline_params(robot)
+        self.model, self.layout = native_model(robot, lowpass_cutoff_hz, params, spec)
+        self.decimation = int(decimation)
+        self.physics_dt = float(self.model.opt.timestep)
+        self._bb = self.layout.backbone_actuators
+        self._dof = robot.dof_ids("backbone")
+        self._qpos = robot.qpos_ids("backbone")
+        na = len(self._bb)
+
+        def row(values=None):
+            if values is None:
+                return wp.zeros((1, na), dtype=float, device="cpu")
+            return wp.array(np.asarray(values, np.float32)[None], dtype=float, device="cpu")
+
+        self._param = {k: row(params[k]) for k in PARAM_NAMES}
+        self._tau_max = np.asarray(params["tau_max"], np.float64)
+        self._vel_derate = np.asarray(params["vel_derate"], np.float64)
+        self._temperature, self._torque = row(), row()
+        self._torque_sq_mean, self._temperature_rate = row(), row()
+        self._qd, self._lower, self._upper = row(), row(), row()
+        self._rec_torque = wp.zeros((1, self.decimation, na), dtype=float, device="cpu")
+        t = wp.to_torch
+        self.params = {k: t(v) for k, v in self._param.items()}
+        self.temperature, self.torque = t(self._temperature), t(self._torque)
+        self.torque_sq_mean = t(self._torque_sq_mean)
+        self.temperature_rate = t(self._temperature_rate)
+        self.target_new = np.zeros(na)
+        self._controls = np.zeros((self.decimation, na))
+        self._banded = False
+
+    def reset(
+        self,
+        data: mujoco.MjData,
+        target: np.ndarray | None = None,
+        temperature: np.ndarray | None = None,
+    ) -> None:
+        """Hold ``target`` (default: the current joint positions), the filter settled on it;
+        temperature defaults to ambient."""
+        target = data.qpos[self._qpos] if target is None else target
+        self.target_new = np.asarray(target, dtype=np.float64).copy()
+        self._controls[:] = self.target_new
+        if len(self.layout.backbone_act):  # the low-pass filter's state
+            data.act[self.layout.backbone_act] = self.target_new
+        ambient = self._param["thermal_T_ambient"].numpy()[0]
+        self._temperature.numpy()[0] = ambient if temperature is None else temperature
+        for a in (self._torque, self._torque_sq_mean, self._temperature_rate):
+            a.zero_()
+        write_forcerange(self.model, self.layout, -self._tau_max, self._tau_max)
+        self._banded = False
+
+    def set_targets(self, target: np.ndarray) -> None:
+        """The PD targets of the next policy step; the hold ramps to them over its substeps."""
+        prev, self.target_new = self.target_new, np.asarray(target, dtype=np.float64).copy()
+        self._controls = hold_controls(prev[None], self.target_new[None], self.decimation)[0]
+
+    def before_substep(self, k: int, data: mujoco.MjData) -> None:
+        """Substep k's control, and its torque band where the joint speeds derate it."""
+        data.ctrl[self._bb] = self._controls[k]
+        qd = data.qvel[self._dof]
+        derated = bool(np.any(np.abs(qd) > self._vel_derate))
+        if derated or self._banded:  # a band to set, or one to lift
+            self._qd.numpy()[0] = qd
+            p = self._param
+            wp.launch(
+                derated_band,
+                dim=(1, len(self._bb)),
+                inputs=[self._qd, p["tau_max"], p["vel_derate"], p["vel_max"]],
+                outputs=[self._lower, self._upper],
+                device="cpu",
+            )
+            write_forcerange(
+                self.model, self.layout, self._lower.numpy()[0], self._upper.numpy()[0]
+            )
+            self._banded = derated
+
+    def after_substep(self, k: int, data: mujoco.MjData) -> None:
+        """Record substep k's applied backbone torques (after its ``mj_step``)."""
+        self._rec_torque.numpy()[0, k] = data.actuator_force[self._bb]
+
+    def finish(self) -> None:
+        """The thermal model over the policy step's recorded torques."""
+        p = self._param
+        wp.launch(
+            thermal_substeps,
+            dim=(1, len(self._bb)),
+            inputs=[
+                self.physics_dt,
+                self._rec_torque,
+                p["thermal_alpha"],
+                p["thermal_beta"],
+                p["thermal_T_ambient"],
+            ],
+            outputs=[self._temperature, self._torque, self._torque_sq_mean, self._temperature_rate],
+            device="cpu",
+        )
+
+    def step(self, data: mujoco.MjData, target: np.ndarray | None = None) -> None:
+        """One policy step with nothing between the substeps."""
+        if target is not None:
+            self.set_targets(target)
+        for k in range(self.decimation):
+            self.before_substep(k, data)
+            mujoco.mj_step(self.model, data)
+            self.after_substep(k, data)
+        self.finish()

@@ -74,7 +74,7 @@ def test_the_derated_rerun_is_needed_where_the_derating_binds(robot):
     """Without the re-run (forcerange +-tau_max throughout), large targets leave the Warp
     backend's trajectory: the check catches a real difference, not a formality."""
     warp, native = Simulator(robot, 2, device="cpu"), MujocoSimulator(robot, 2, threads=1)
-    native._exact_substeps = lambda worlds: None  # the mutation: derating ignored
+    native._exact_substeps = lambda worlds, start: None  # the mutation: derating ignored
     steps = round(0.5 / warp.dt)  # the window the exact path agrees within 1e-3 rad
     a, b = _rollout(warp, steps, 1.5), _rollout(native, steps, 1.5)
     assert (b["qpos"] - a["qpos"]).abs().max() > 1e-2

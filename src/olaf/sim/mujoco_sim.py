@@ -146,7 +146,7 @@ class MujocoSimulator(SimulatorBase):
         self._temperature_rate = warp2()
         self._rec_torque = wp.zeros((n, dec, na), dtype=float, device="cpu")
         self._rec_qd = wp.zeros((n, dec, na), dtype=float, device="cpu")
-        self._violated = wp.zeros(n, dtype=int, device="cpu")
+        self._first_violation = wp.zeros(n, dtype=int, device="cpu")
 
     def _alloc_views(self) -> None:
         t, n = wp.to_torch, self.num_worlds
@@ -196,7 +196,7 @@ class MujocoSimulator(SimulatorBase):
 
         self._rollout(self._models, self._state, c, self._out_state, self._out_sensor)
         self._record(slice(None))
-        self._violated.zero_()
+        self._first_violation.fill_(dec)
         wp.launch(
             native.derating_violations,
             dim=(self.num_worlds, len(self._bb_ctrl)),
@@ -207,13 +207,14 @@ class MujocoSimulator(SimulatorBase):
                 self._param["vel_derate"],
                 self._param["vel_max"],
             ],
-            outputs=[self._violated],
+            outputs=[self._first_violation],
             device="cpu",
         )
-        derated = np.flatnonzero(self._violated.numpy())
+        first = self._first_violation.numpy()
+        derated = np.flatnonzero(first < dec)
         if len(derated):
             self.derated_reruns += len(derated)
-            self._exact_substeps(derated)
+            self._exact_substeps(derated, first[derated])
         wp.launch(
             native.thermal_substeps,
             dim=(self.num_worlds, len(self._bb_ctrl)),
@@ -267,22 +268,25 @@ class MujocoSimulator(SimulatorBase):
         self._rec_torque.numpy()[rows] = self._out_sensor[rows][:, :, lay.torque]
         self._rec_qd.numpy()[rows] = self._out_sensor[rows][:, :, lay.joint_vel]
 
-    def _exact_substeps(self, worlds: np.ndarray) -> None:
-        """Run these worlds' substeps again one at a time, each with forcerange set to the
-        derated band at its starting joint speeds: the pipeline's clip, exactly."""
+    def _exact_substeps(self, worlds: np.ndarray, start: np.ndarray) -> None:
+        """Run these worlds' substeps again one at a time from ``start`` (each world's first
+        substep out of the derated band; those before it stand), each with forcerange set to
+        the derated band at its starting joint speeds: the pipeline's clip, exactly."""
         dec = self.decimation
-        models = [self._models[w] for w in worlds]
         k_worlds = len(worlds)
-        state = self._state[worlds].copy()
+        state = np.zeros((k_worlds, self._nstate))
         control = self._control[worlds]
-        out_state = np.zeros((k_worlds, 1, self._nstate))
-        out_sensor = np.zeros((k_worlds, 1, self.mj_model.nsensordata))
         qd = wp.zeros((k_worlds, len(self._bb_ctrl)), dtype=float, device="cpu")
         lower = wp.zeros_like(qd)
         upper = wp.zeros_like(qd)
         names = ("tau_max", "vel_derate", "vel_max")
         rows = {k: wp.array(self.params[k].numpy()[worlds]) for k in names}
-        for k in range(dec):
+        for k in range(int(start.min()), dec):
+            joining = np.flatnonzero(start == k)  # the state before substep k stands for these
+            for j in joining:
+                w = worlds[j]
+                state[j] = self._state[w] if k == 0 else self._out_state[w, k - 1]
+            active = np.flatnonzero(start <= k)
             qd.numpy()[:] = state[:, self._qvel_cols][:, self._bb_dof]
             wp.launch(
                 native.derated_band,
@@ -292,15 +296,19 @@ class MujocoSimulator(SimulatorBase):
                 device="cpu",
             )
             lo, hi = lower.numpy(), upper.numpy()
-            for j, model in enumerate(models):
+            models = [self._models[worlds[j]] for j in active]
+            for j, model in zip(active, models, strict=True):
                 native.write_forcerange(model, self.layout, lo[j], hi[j])
-            self._rollout(models, state, control[:, k : k + 1], out_state, out_sensor)
-            self._out_state[worlds, k] = out_state[:, 0]
-            self._out_sensor[worlds, k] = out_sensor[:, 0]
-            state = out_state[:, 0].copy()
+            out_state = np.zeros((len(active), 1, self._nstate))
+            out_sensor = np.zeros((len(active), 1, self.mj_model.nsensordata))
+            sub_control = np.ascontiguousarray(control[active, k : k + 1])
+            self._rollout(models, state[active], sub_control, out_state, out_sensor)
+            self._out_state[worlds[active], k] = out_state[:, 0]
+            self._out_sensor[worlds[active], k] = out_sensor[:, 0]
+            state[active] = out_state[:, 0]
         tau = self.params["tau_max"].numpy()[worlds]
-        for j, model in enumerate(models):
-            native.write_forcerange(model, self.layout, -tau[j], tau[j])
+        for j, w in enumerate(worlds):
+            native.write_forcerange(self._models[w], self.layout, -tau[j], tau[j])
         self._record(worlds)
 
     def _refresh(self, rows) -> None:

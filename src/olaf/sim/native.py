@@ -13,8 +13,9 @@ MuJoCo actuator dynamics that reproduce it step for step:
 - torque limit: ``forcerange`` +-tau_max. The torque-speed derating is not a MuJoCo feature: the
   substeps run at +-tau_max, and a world whose applied torque left the derated band at some
   substep (``derating_violations``, through the pipeline's own ``torque_speed_limit``) is run
-  again one substep at a time with forcerange set to that band from the substep's joint speed,
-  which is the pipeline's clip exactly (a clip to a sub-band of +-tau_max);
+  again from that substep on, one substep at a time, with forcerange set to that band from the
+  substep's joint speed, which is the pipeline's clip exactly (a clip to a sub-band of
+  +-tau_max; the substeps before it were inside the band, so they stand);
 - thermal model: integrated after the call from the recorded torques with the pipeline's own
   ``thermal_step`` (``thermal_substeps``), since temperature does not feed back into physics.
 
@@ -260,7 +261,7 @@ def derating_violations(
     tau_max: wp.array2d(dtype=float),
     vel_derate: wp.array2d(dtype=float),
     vel_max: wp.array2d(dtype=float),
-    violated: wp.array(dtype=int),  # out (n,): 1 where some substep left the derated band
+    first: wp.array(dtype=int),  # in/out (n,): decimation; out: the first substep out of band
 ):
     w, i = wp.tid()
     for k in range(torque.shape[1]):
@@ -269,7 +270,8 @@ def derating_violations(
             tau, joint_vel[w, k, i], tau_max[w, i], vel_derate[w, i], vel_max[w, i]
         )
         if wp.abs(clipped - tau) > _VIOLATION_RTOL * tau_max[w, i]:
-            violated[w] = 1
+            wp.atomic_min(first, w, k)
+            return
 
 
 @wp.kernel

@@ -125,3 +125,45 @@ def test_auto_picks_warp_on_cuda_and_c_mujoco_on_the_cpu():
 def test_a_bad_thread_count_is_one_clear_line():
     with pytest.raises(ConfigError, match="sim.threads=0: expected at least 1"):
         load_task("olaf_stand", ["sim.backend=mujoco", "sim.threads=0"])
+
+
+def test_the_runtimes_backbone_clips_to_the_derated_band_when_a_joint_runs_fast(robot):
+    """NativeActuators (the runtime's backbone, stepped from Python): a knee moving at 15 rad/s
+    (between vel_derate 7.4 and vel_max 20) driven hard the same way gets the pipeline's derated
+    torque, tau_max (20 - 15) / (20 - 7.4), not tau_max; driven against its motion (braking) it
+    keeps tau_max; the band is lifted once the joint is slow again."""
+    import mujoco
+
+    from olaf.actuators import pipeline_params
+    from olaf.sim.native import NativeActuators
+
+    act = NativeActuators(robot)
+    m, d = act.model, mujoco.MjData(act.model)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("stand").id)
+    mujoco.mj_forward(m, d)
+    p = pipeline_params(robot)
+    knee = robot.groups["backbone"].index("left_knee")
+    dof = robot.dof_ids("backbone")[knee]
+    q = d.qpos[robot.qpos_ids("backbone")].copy()
+    tau_max, derate, vmax = (p[k][knee] for k in ("tau_max", "vel_derate", "vel_max"))
+
+    def applied(qd: float, push: float, reset: bool = True) -> float:
+        if reset:
+            act.reset(d, target=q)
+        d.qvel[:] = 0.0
+        d.qvel[dof] = qd
+        target = q.copy()
+        target[knee] += push
+        act.set_targets(target)  # substep 0 holds 1/12 of the push, low-passed: still huge
+        act.before_substep(0, d)
+        mujoco.mj_step(m, d)
+        act.after_substep(0, d)
+        return float(d.actuator_force[act.layout.backbone_actuators[knee]])
+
+    expected = tau_max * (vmax - 15.0) / (vmax - derate)
+    assert applied(15.0, 60.0) == pytest.approx(expected, rel=1e-4)
+    assert expected < 0.5 * tau_max
+    assert applied(15.0, -60.0) == pytest.approx(-tau_max, rel=1e-6)  # braking
+    applied(15.0, 60.0)
+    # slow again, no reset in between: the band is lifted, the full limit is back
+    assert applied(0.0, 60.0, reset=False) == pytest.approx(tau_max, rel=1e-6)

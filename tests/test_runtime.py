@@ -496,6 +496,29 @@ def test_a_tick_outputs_g_show_targets_and_events(runtime):
     )
 
 
+def test_the_stage_timer_accounts_for_a_tick(runtime):
+    """olaf.bench.runtime's breakdown: every stage of a tick is timed, and the stages add up to
+    at most the tick's wall time."""
+    import time
+
+    runtime.reset()
+    runtime.timer.reset()
+    runtime.timer.enabled = True
+    try:
+        t0 = time.perf_counter()
+        for _ in range(5):
+            runtime.tick()
+        wall_ms = 1e3 * (time.perf_counter() - t0) / 5
+        stages = runtime.timer.mean_ms()
+    finally:
+        runtime.timer.enabled = False
+        runtime.timer.reset()
+    expected = {"animation", "policy", "show_targets", "physics", "phase_path_frame", "record"}
+    assert set(stages) == expected
+    assert all(v > 0 for v in stages.values())
+    assert sum(stages.values()) <= wall_ms
+
+
 def test_run_with_a_torchscript_policy(tmp_path, robot, stand_layout):
     """An exported-format stand policy file drives standing (zero-action net: the default pose
     under PD, which stands), its observation has the layout the file declares."""
@@ -555,12 +578,12 @@ def test_the_demo_show_walks_its_square_without_a_fall_on_the_shipped_policies(r
     harness, no stand-in; the torso travels the commanded path."""
     import os
 
-    from olaf.runtime.__main__ import _shipped_onnx
     from olaf.runtime.loop import Runtime
+    from olaf.runtime.policy import shipped_onnx
     from olaf.runtime.records import walked_distance
 
     paths = os.environ.get("OLAF_POLICIES")
-    files = paths.split(":") if paths else _shipped_onnx()  # as the CLI runs the demo
+    files = paths.split(":") if paths else shipped_onnx()  # as the CLI runs the demo
     policies = {p.kind: p for p in map(Policy.load, files)}
     assert set(policies) == {"stand", "walk"}
     rt = Runtime(policies, source=ShowScript.load("demo"), robot=robot)

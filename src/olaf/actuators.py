@@ -362,4 +362,3 @@ class ActuatorPipeline:
         W.assign(self.temperature, world_ids, temperature)
         for view in (self.torque, self.torque_sq_mean, self.temperature_rate):
             W.assign(view, world_ids, 0.0)
-

@@ -64,6 +64,12 @@ def measure(task: str, num_worlds: int, args) -> dict:
         row[backend] = {**env, "ppo_steps_per_s": ppo["ppo_steps_per_s"], "ppo": ppo}
     row["env_ratio"] = row["mujoco"]["env_steps_per_s"] / row["warp"]["env_steps_per_s"]
     row["ppo_ratio"] = row["mujoco"]["ppo_steps_per_s"] / row["warp"]["ppo_steps_per_s"]
+    # PPO's learning phase is the same work on either backend: were C MuJoCo's collection
+    # free, its iteration would still take the learning phase, which caps the ratio
+    w, m = row["warp"]["ppo"], row["mujoco"]["ppo"]
+    row["ppo_ratio_bound"] = (w["collect_s_per_iteration"] + w["learn_s_per_iteration"]) / m[
+        "learn_s_per_iteration"
+    ]
     return row
 
 
@@ -90,6 +96,12 @@ def print_table(rows: list[dict]) -> None:
                     f"floor {key} at {FLOOR_WORLDS} worlds ({r['task']}): {got:.2f} x against "
                     f"{floor} x: {verdict}"
                 )
+            m = r["mujoco"]["ppo"]
+            print(
+                f"PPO ratio with C MuJoCo's collection taking no time at all: at most "
+                f"{r['ppo_ratio_bound']:.2f} x (its learning phase, "
+                f"{m['learn_s_per_iteration']:.2f} s per iteration, stays)"
+            )
 
 
 def main(argv=None) -> list[dict]:

@@ -17,10 +17,9 @@ import sys
 from pathlib import Path
 
 from olaf.config import ArgumentParser, ConfigError, positive
-from olaf.paths import POLICY_DIR
 from olaf.runtime.joystick import KEY_HELP, IdleSource, KeyboardSource, ShowScript, TerminalKeys
 from olaf.runtime.loop import Runtime, RuntimeOptions
-from olaf.runtime.policy import Policy, PolicyError
+from olaf.runtime.policy import Policy, PolicyError, shipped_onnx
 from olaf.runtime.records import walked_distance
 from olaf.runtime.rerun_log import write_rerun
 from olaf.viz import recording_path
@@ -39,11 +38,6 @@ def _policy_files(paths: list[str]) -> list[Path]:
         else:
             out.append(p)
     return out
-
-
-def _shipped_onnx() -> list[Path]:
-    """policies/olaf_stand.onnx and policies/olaf_walk.onnx, those that exist."""
-    return [p for p in (POLICY_DIR / f"olaf_{k}.onnx" for k in ("stand", "walk")) if p.exists()]
 
 
 def main(argv=None) -> int:
@@ -66,7 +60,7 @@ def main(argv=None) -> int:
 
     try:
         policies = {}
-        for f in _policy_files(args.policies) if args.policies else _shipped_onnx():
+        for f in _policy_files(args.policies) if args.policies else shipped_onnx():
             p = Policy.load(f)
             if p.kind in policies:
                 raise PolicyError(f"{f}: a second {p.kind} policy")

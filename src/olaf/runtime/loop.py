@@ -28,6 +28,7 @@ import numpy as np
 import torch
 
 from olaf.kinds import COMMAND_NAMES, build_generator
+from olaf.profiling import StageTimer
 from olaf.robot import load_robot
 from olaf.runtime.animation import (
     CHANNEL_INDEX,
@@ -167,6 +168,7 @@ class Runtime:
         }
         self.torso = robot.body_id("torso")
         self.log = TickLog()
+        self.timer = StageTimer(torch.device("cpu"), enabled=False)  # olaf.bench.runtime
         self.reset()
 
     # -----------------------------------------------------------------------------------------
@@ -293,54 +295,60 @@ class Runtime:
         return policy.targets(action), ref
 
     def tick(self) -> TickOutput:
-        events = self._handle_commands()
-        js = self.source.read(self.time)
-        pose, clip_events = self.engine.update(self.time, self.mode, js)
-        events += clip_events
-        g = self._command(pose)
-        phase_prev = getattr(self, "_phase_prev", float(self.phase[0]))
-        switch = self._maybe_switch(g, phase_prev)
-        if switch is not None:
-            events.append(switch)
+        timer = self.timer
+        with timer("animation"):
+            events = self._handle_commands()
+            js = self.source.read(self.time)
+            pose, clip_events = self.engine.update(self.time, self.mode, js)
+            events += clip_events
             g = self._command(pose)
-        targets, ref = self._policy_targets(self.mode, g)
-        if self.blend is not None:
-            old, left = self.blend
-            g_old = self.limiters[old].value
-            if old == "walk":
-                g_old = np.r_[g_old[:3], 0.0, 0.0, 0.0]
-            old_targets, _ = self._policy_targets(old, g_old)
-            w = left / (round(self.options.blend_s / self.dt) + 1)
-            targets = w * old_targets + (1 - w) * targets
-            self.blend = (old, left - 1) if left > 1 else None
+            phase_prev = getattr(self, "_phase_prev", float(self.phase[0]))
+            switch = self._maybe_switch(g, phase_prev)
+            if switch is not None:
+                events.append(switch)
+                g = self._command(pose)
+        with timer("policy"):
+            targets, ref = self._policy_targets(self.mode, g)
+            if self.blend is not None:
+                old, left = self.blend
+                g_old = self.limiters[old].value
+                if old == "walk":
+                    g_old = np.r_[g_old[:3], 0.0, 0.0, 0.0]
+                old_targets, _ = self._policy_targets(old, g_old)
+                w = left / (round(self.options.blend_s / self.dt) + 1)
+                targets = w * old_targets + (1 - w) * targets
+                self.blend = (old, left - 1) if left > 1 else None
         self.last_targets = targets
-        show_f = show_targets_from_pose(pose)
-        self.show.set_targets(show_f)
+        with timer("show_targets"):
+            show_f = show_targets_from_pose(pose)
+            self.show.set_targets(show_f)
 
         # physics: 12 substeps, backbone pipeline + show servos
         view = self.views[self.mode]
-        view.contacts.clear()
-        self.actuators.set_targets(targets)
-        z_ref = self._ref_torso_z
-        for k in range(self.actuators.decimation):
-            self.actuators.before_substep(k, self.data)
-            self.show.substep(k, self.data)
-            if self.options.harness:
-                self._apply_harness(z_ref)
-            mujoco.mj_step(self.model, self.data)
-            self.actuators.after_substep(k, self.data)
-        self.actuators.finish()
-        # contacts of the last substep only (the policy does not observe them; logging does)
-        view.contacts.accumulate(self.data)
+        with timer("physics"):
+            view.contacts.clear()
+            self.actuators.set_targets(targets)
+            z_ref = self._ref_torso_z
+            for k in range(self.actuators.decimation):
+                self.actuators.before_substep(k, self.data)
+                self.show.substep(k, self.data)
+                if self.options.harness:
+                    self._apply_harness(z_ref)
+                mujoco.mj_step(self.model, self.data)
+                self.actuators.after_substep(k, self.data)
+            self.actuators.finish()
+            # contacts of the last substep only (the policy does not observe them; logging does)
+            view.contacts.accumulate(self.data)
 
-        # phase and path frame (walking also while a walk policy is fading out)
-        self._phase_prev = float(self.phase[0])
-        view.path_frame, view.phase = self.path_frame.clone(), self.phase.clone()
-        view.commands.command[0] = torch.as_tensor(g, dtype=torch.float32)
-        view.advance(self.data)
-        self.path_frame, self.phase = view.path_frame.clone(), view.phase.clone()
+        with timer("phase_path_frame"):  # walking also while a walk policy is fading out
+            self._phase_prev = float(self.phase[0])
+            view.path_frame, view.phase = self.path_frame.clone(), self.phase.clone()
+            view.commands.command[0] = torch.as_tensor(g, dtype=torch.float32)
+            view.advance(self.data)
+            self.path_frame, self.phase = view.path_frame.clone(), view.phase.clone()
 
-        self._record(pose, g, show_f, targets, ref, events)
+        with timer("record"):
+            self._record(pose, g, show_f, targets, ref, events)
         if self._fallen() and not self.fell:
             self.fell = True
             events.append(EngineEvent(self.time, "fall"))

@@ -22,9 +22,15 @@ from pathlib import Path
 import numpy as np
 
 from olaf.kinds import COMMAND_NAMES
+from olaf.paths import POLICY_DIR
 from olaf.tasks import load_task
 
 METADATA_FILE = "metadata.json"  # the name olaf.rl.export stores the metadata under
+
+
+def shipped_onnx() -> list[Path]:
+    """policies/olaf_stand.onnx and policies/olaf_walk.onnx, those that exist."""
+    return [p for p in (POLICY_DIR / f"olaf_{k}.onnx" for k in ("stand", "walk")) if p.exists()]
 
 
 class PolicyError(ValueError):

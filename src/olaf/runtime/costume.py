@@ -4,6 +4,7 @@ measures them)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +34,13 @@ class CostumeModel:
         fold = np.maximum(q - self.wrinkle_onset, 0.0)
         return (
             self.tension_torque * np.exp(-q / self.tension_decay) - self.wrinkle_stiffness * fold**2
+        )
+
+    def torque_at(self, q: float) -> float:
+        """``torque`` of one angle in plain floats (the 600 Hz path: no numpy calls)."""
+        fold = max(q - self.wrinkle_onset, 0.0)
+        return self.tension_torque * math.exp(-q / self.tension_decay) - (
+            self.wrinkle_stiffness * fold * fold
         )
 
 

@@ -294,6 +294,7 @@ class Runtime:
         view.actions.push(torch.as_tensor(action[None], dtype=torch.float32))
         return policy.targets(action), ref
 
+    @torch.inference_mode()  # one world of small torch ops: no autograd bookkeeping
     def tick(self) -> TickOutput:
         timer = self.timer
         with timer("animation"):

@@ -41,25 +41,30 @@ class MechanismJacobian:
 
     diag: np.ndarray  # (10,)
     arm_swing: np.ndarray  # (2,) d a2 / d swing, left and right
-    rows: tuple[int, int] = (ARM["left"][1], ARM["right"][1])  # the a2 rows
-    cols: tuple[int, int] = (ARM["left"][0], ARM["right"][0])  # the swing columns
+
+    rows = np.array([ARM["left"][1], ARM["right"][1]])  # the a2 rows
+    cols = np.array([ARM["left"][0], ARM["right"][0]])  # the swing columns
 
     def apply(self, v: np.ndarray) -> np.ndarray:
         """J v (joint rates -> actuator rates)."""
         out = self.diag * v
-        out[list(self.rows)] += self.arm_swing * v[list(self.cols)]
+        out[self.rows] += self.arm_swing * v[self.cols]
         return out
 
     def apply_transpose(self, tau: np.ndarray) -> np.ndarray:
         """J^T tau (actuator torques -> joint torques, by virtual work)."""
         out = self.diag * tau
-        out[list(self.cols)] += self.arm_swing * tau[list(self.rows)]
+        out[self.cols] += self.arm_swing * tau[self.rows]
         return out
 
     def dense(self) -> np.ndarray:
         J = np.diag(self.diag)
-        J[list(self.rows), list(self.cols)] = self.arm_swing
+        J[self.rows, self.cols] = self.arm_swing
         return J
+
+
+_ARM_JOINTS = tuple(ARM.values())
+_EYE_LINKAGES = ((EYE_PITCH, EYE_PITCH_LINKAGE), (EYELID, EYELID_LINKAGE))
 
 
 class ShowMechanisms:
@@ -80,18 +85,16 @@ class ShowMechanisms:
 
     def state(self, q: np.ndarray, qd: np.ndarray):
         """(a, a_dot, J): actuator angles (10,), rates (10,), J = d a / d q (MechanismJacobian)."""
-        q = np.asarray(q, dtype=float)
-        a = q.copy()
+        a = np.array(q, dtype=float)  # a copy: the identity joints' actuator angles are q's
+        qs = a.tolist()
         diag = np.ones(len(SHOW_JOINTS))
         swing = np.zeros(2)
-        for i, (si, pi) in enumerate(ARM.values()):
-            s, p = float(q[si]), float(q[pi])
-            a2, cs, cp, ca = ARM_LINKAGE.actuator_warm(s, p, self._arm_a2[i])
+        for i, (si, pi) in enumerate(_ARM_JOINTS):
+            a2, cs, cp, ca = ARM_LINKAGE.actuator_warm(qs[si], qs[pi], self._arm_a2[i])
             self._arm_a2[i] = a[pi] = a2
             swing[i], diag[pi] = -cs / ca, -cp / ca
-        for k, (idx, link) in enumerate(((EYE_PITCH, EYE_PITCH_LINKAGE), (EYELID, EYELID_LINKAGE))):
-            phi = float(q[idx])
-            th, dt, dp = link.actuator_warm(phi, self._eye[k])
+        for k, (idx, link) in enumerate(_EYE_LINKAGES):
+            th, dt, dp = link.actuator_warm(qs[idx], self._eye[k])
             self._eye[k] = a[idx] = th
             diag[idx] = -dp / dt
         J = MechanismJacobian(diag, swing)

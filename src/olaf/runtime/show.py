@@ -76,6 +76,9 @@ class ShowController:
         n = len(SHOW_JOINTS)
         self.target_prev = np.zeros(n)  # actuator space
         self.target_new = np.zeros(n)
+        self._lo = np.array([self.maps.region[name][0] for name in SHOW_JOINTS])
+        self._hi = np.array([self.maps.region[name][1] for name in SHOW_JOINTS])
+        self._hold()
         self.functional_target = np.zeros(n)
         self.actuator_pos = np.zeros(n)
         self.actuator_torque = np.zeros(n)
@@ -86,38 +89,42 @@ class ShowController:
         f = q.copy() if functional_target is None else np.asarray(functional_target, dtype=float)
         self.functional_target = f.copy()
         self.target_prev = self.target_new = self.maps.to_actuator(f)
+        self._hold()
 
     def set_targets(self, functional_target: np.ndarray, clip: bool = True) -> None:
         """New functional targets (10,) for the next policy step (clipped to the region the maps
         were fitted over, unless told otherwise)."""
         f = np.asarray(functional_target, dtype=float)
-        lo = np.array([self.maps.region[n][0] for n in SHOW_JOINTS])
-        hi = np.array([self.maps.region[n][1] for n in SHOW_JOINTS])
-        self.functional_target = np.clip(f, lo, hi) if clip else f.copy()
+        self.functional_target = np.clip(f, self._lo, self._hi) if clip else f.copy()
         self.target_prev = self.target_new
         self.target_new = self.maps.to_actuator(self.functional_target)
+        self._hold()
+
+    def _hold(self) -> None:
+        """The policy step's first-order hold, laid out for its substeps: the targets (dec, 10),
+        their rate, and the jaw's feedforward at each substep's target."""
+        k = np.arange(1, self.decimation + 1)[:, None] / self.decimation
+        step = self.target_new - self.target_prev
+        self._targets = self.target_prev + k * step
+        # The hold's slope is the target velocity: damping acts on the rate error, so a moving
+        # target is not dragged behind by the D term.
+        self._target_rate = step / (self.decimation * self.model.opt.timestep)
+        ff = self.feedforward
+        self._jaw_ff = None if ff is None else ff.torque(self._targets[:, JAW]).tolist()
 
     def substep(self, k: int, data: mujoco.MjData) -> None:
         """Torques of substep k (before mj_step)."""
-        a_target = self.target_prev + (k + 1) / self.decimation * (
-            self.target_new - self.target_prev
-        )
         q, qd = data.qpos[self.qpos_adr], data.qvel[self.dof_adr]
         a, a_dot, J = self.mechanisms.state(q, qd)
-        # The hold's slope is the target velocity: damping acts on the rate error, so a moving
-        # target is not dragged behind by the D term.
-        a_target_dot = (self.target_new - self.target_prev) / (
-            self.decimation * self.model.opt.timestep
-        )
         g = self.gains
-        tau = g.kp * (a_target - a) + g.kd * (a_target_dot - a_dot)
-        if self.feedforward is not None:
-            tau[JAW] += float(self.feedforward.torque(a_target[JAW]))
-        tau = np.clip(tau, -g.tau_max, g.tau_max)
+        tau = g.kp * (self._targets[k] - a) + g.kd * (self._target_rate - a_dot)
+        if self._jaw_ff is not None:
+            tau[JAW] += self._jaw_ff[k]
+        np.clip(tau, -g.tau_max, g.tau_max, out=tau)
         self.actuator_pos, self.actuator_torque = a, tau
         data.ctrl[self.ctrl_adr] = J.apply_transpose(tau)
         if self.costume is not None:
-            data.qfrc_applied[self.jaw_dof] = float(self.costume.torque(q[JAW]))
+            data.qfrc_applied[self.jaw_dof] = self.costume.torque_at(float(q[JAW]))
 
 
 # ---------------------------------------------------------------------------------------------

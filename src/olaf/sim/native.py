@@ -370,6 +370,9 @@ class NativeActuators:
         self._torque_sq_mean, self._temperature_rate = row(), row()
         self._qd, self._lower, self._upper = row(), row(), row()
         self._rec_torque = wp.zeros((1, self.decimation, na), dtype=float, device="cpu")
+        # numpy views of the host arrays, made once (the 600 Hz path)
+        self._np = {k: getattr(self, f"_{k}").numpy() for k in ("qd", "lower", "upper")}
+        self._np["rec_torque"] = self._rec_torque.numpy()
         t = wp.to_torch
         self.params = {k: t(v) for k, v in self._param.items()}
         self.temperature, self.torque = t(self._temperature), t(self._torque)
@@ -410,7 +413,7 @@ class NativeActuators:
         qd = data.qvel[self._dof]
         derated = bool(np.any(np.abs(qd) > self._vel_derate))
         if derated or self._banded:  # a band to set, or one to lift
-            self._qd.numpy()[0] = qd
+            self._np["qd"][0] = qd
             p = self._param
             wp.launch(
                 derated_band,
@@ -419,14 +422,12 @@ class NativeActuators:
                 outputs=[self._lower, self._upper],
                 device="cpu",
             )
-            write_forcerange(
-                self.model, self.layout, self._lower.numpy()[0], self._upper.numpy()[0]
-            )
+            write_forcerange(self.model, self.layout, self._np["lower"][0], self._np["upper"][0])
             self._banded = derated
 
     def after_substep(self, k: int, data: mujoco.MjData) -> None:
         """Record substep k's applied backbone torques (after its ``mj_step``)."""
-        self._rec_torque.numpy()[0, k] = data.actuator_force[self._bb]
+        self._np["rec_torque"][0, k] = data.actuator_force[self._bb]
 
     def finish(self) -> None:
         """The thermal model over the policy step's recorded torques."""

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import torch
 
-from olaf.bench.common import device_meta, write_json
+from olaf.bench.common import device_meta, run_rows
 from olaf.runtime.joystick import ShowScript
 from olaf.runtime.loop import Runtime, RuntimeOptions
 from olaf.runtime.policy import Policy, shipped_onnx
@@ -80,9 +80,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
     meta = {**device_meta("cpu"), "torch_threads": torch.get_num_threads()}
-    print(f"[runtime] {args.show}, {args.seconds:g} s ...", flush=True)
-    row = measure(args.show, args.seconds, args.warmup)
-    write_json(args.json, meta, [row])
+    (row,) = run_rows("runtime", [(args.show, args.seconds, args.warmup)], measure, args.json, meta)
     print_table(row)
     if args.json:
         print(f"wrote {args.json}")

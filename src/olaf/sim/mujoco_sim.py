@@ -284,8 +284,8 @@ class MujocoSimulator(SimulatorBase):
         for k in range(int(start.min()), dec):
             joining = np.flatnonzero(start == k)  # the state before substep k stands for these
             for j in joining:
-                w = worlds[j]
-                state[j] = self._state[w] if k == 0 else self._out_state[w, k - 1]
+                world = worlds[j]
+                state[j] = self._state[world] if k == 0 else self._out_state[world, k - 1]
             active = np.flatnonzero(start <= k)
             qd.numpy()[:] = state[:, self._qvel_cols][:, self._bb_dof]
             wp.launch(
@@ -307,8 +307,8 @@ class MujocoSimulator(SimulatorBase):
             self._out_sensor[worlds[active], k] = out_sensor[:, 0]
             state[active] = out_state[:, 0]
         tau = self.params["tau_max"].numpy()[worlds]
-        for j, w in enumerate(worlds):
-            native.write_forcerange(self._models[w], self.layout, -tau[j], tau[j])
+        for i, world in enumerate(worlds):
+            native.write_forcerange(self._models[world], self.layout, -tau[i], tau[i])
         self._record(worlds)
 
     def _refresh(self, rows) -> None:

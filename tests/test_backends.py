@@ -5,6 +5,8 @@ and the reward terms agree."""
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 import torch
@@ -167,3 +169,64 @@ def test_the_runtimes_backbone_clips_to_the_derated_band_when_a_joint_runs_fast(
     applied(15.0, 60.0)
     # slow again, no reset in between: the band is lifted, the full limit is back
     assert applied(0.0, 60.0, reset=False) == pytest.approx(tau_max, rel=1e-6)
+
+
+def test_the_runtimes_backbone_steps_as_the_c_backend_does(robot):
+    """NativeActuators (one MjData stepped from Python, the band set before a substep) and
+    MujocoSimulator (one rollout call, a derated world re-run afterwards) give the same
+    trajectory, torques and temperatures under 1.5 rad target swings, where the derating binds
+    at every step: the same semantics by two schedules."""
+    import mujoco
+
+    from olaf.sim.native import NativeActuators
+
+    sim = MujocoSimulator(robot, 1, threads=1)
+    act = NativeActuators(robot)
+    m, d = act.model, mujoco.MjData(act.model)
+    sim.reset(None)
+    v = sim.views
+    d.qpos[:] = v.qpos[0].double().numpy()
+    d.qvel[:] = v.qvel[0].double().numpy()
+    mujoco.mj_forward(m, d)
+    q0 = robot.default_joint_pos("backbone")
+    act.reset(d, target=v.q_target[0].double().numpy())
+    before = sim.derated_reruns
+    for t in range(25):
+        a = _actions(t, 1, len(q0), 1.5, 0.5)[0].numpy()
+        target = (q0 + a).astype(np.float32)
+        sim.advance(torch.as_tensor(target)[None])
+        act.step(d, target)
+        np.testing.assert_allclose(d.qpos, v.qpos[0].double().numpy(), atol=1e-5)
+        np.testing.assert_allclose(act.torque[0].numpy(), sim.accum.torque[0].numpy(), atol=1e-3)
+        np.testing.assert_allclose(act.temperature[0].numpy(), v.temperature[0].numpy(), atol=1e-4)
+    assert sim.derated_reruns > before  # the band did bind
+
+
+def test_a_derated_rerun_from_the_first_substep_out_of_band_equals_one_from_the_start(robot):
+    """The substeps before a world's first one out of the derated band were inside it, so
+    re-running from there gives what re-running the whole policy step gives."""
+    sim = MujocoSimulator(robot, 3, threads=1)
+    sim.reset(None)
+    q0 = torch.as_tensor(robot.default_joint_pos("backbone"), dtype=torch.float32)
+    exact = sim._exact_substeps
+    starts = []
+
+    def from_first(worlds, first):
+        starts.append(first.copy())
+        exact(worlds, first)
+
+    def from_zero(worlds, first):
+        exact(worlds, np.zeros_like(first))
+
+    runs = {}
+    for t in range(8):
+        saved = sim.save_state()
+        for name, rerun in (("zero", from_zero), ("first", from_first)):
+            sim.load_state(saved)
+            sim._exact_substeps = rerun
+            sim.advance(q0 + _actions(t, 3, len(q0), 1.5, 0.5))
+            runs[name] = copy.deepcopy(sim.save_state())
+        for a, b in zip(runs["first"], runs["zero"], strict=True):
+            np.testing.assert_allclose(np.asarray(a), np.asarray(b), atol=1e-5, rtol=0)
+    sim._exact_substeps = exact
+    assert any((s > 0).any() for s in starts)  # some re-runs did start later than substep 0

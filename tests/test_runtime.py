@@ -496,27 +496,24 @@ def test_a_tick_outputs_g_show_targets_and_events(runtime):
     )
 
 
-def test_the_stage_timer_accounts_for_a_tick(runtime):
-    """olaf.bench.runtime's breakdown: every stage of a tick is timed, and the stages add up to
-    at most the tick's wall time."""
-    import time
-
+def test_the_stage_timer_times_every_stage_of_a_tick_only_when_on(runtime):
+    """olaf.bench.runtime's breakdown: switched on, every stage of a tick is timed once per tick;
+    off (the default), a tick records nothing."""
     runtime.reset()
     runtime.timer.reset()
+    for _ in range(3):
+        runtime.tick()
+    assert runtime.timer.mean_ms() == {}
     runtime.timer.enabled = True
     try:
-        t0 = time.perf_counter()
         for _ in range(5):
             runtime.tick()
-        wall_ms = 1e3 * (time.perf_counter() - t0) / 5
-        stages = runtime.timer.mean_ms()
+        counts = dict(runtime.timer.count)
     finally:
         runtime.timer.enabled = False
         runtime.timer.reset()
     expected = {"animation", "policy", "show_targets", "physics", "phase_path_frame", "record"}
-    assert set(stages) == expected
-    assert all(v > 0 for v in stages.values())
-    assert sum(stages.values()) <= wall_ms
+    assert counts == dict.fromkeys(expected, 5)
 
 
 def test_run_with_a_torchscript_policy(tmp_path, robot, stand_layout):
@@ -622,3 +619,19 @@ def test_walked_distance_compares_the_commanded_path_with_the_torso_travel():
     assert travelled == pytest.approx(1.2, abs=0.05)
     commanded, travelled = walked_distance(log(0.0))
     assert commanded == pytest.approx(1.2, abs=0.01) and travelled < 0.15
+
+
+def test_policies_trained_with_different_physics_cannot_share_the_world():
+    """One C MuJoCo world runs one decimation and one set of solver limits: the stand and walk
+    policies' tasks must agree on them (the runtime applies them to its model)."""
+    import dataclasses
+
+    from olaf.runtime.loop import physics_settings
+    from olaf.runtime.policy import PolicyError
+    from olaf.tasks import load_task
+
+    stand, walk = load_task("olaf_stand"), load_task("olaf_walk")
+    assert physics_settings({"stand": stand, "walk": walk}) is stand.sim
+    other = dataclasses.replace(walk, sim=dataclasses.replace(walk.sim, solver_iterations=3))
+    with pytest.raises(PolicyError, match="different physics"):
+        physics_settings({"stand": stand, "walk": other})

@@ -54,10 +54,23 @@ from olaf.runtime.switching import (
     plan_switch,
     rates_for,
 )
+from olaf.sim.base import set_solver_limits
 from olaf.sim.native import NativeActuators
-from olaf.tasks import TaskCfg, load_task, stored_task
+from olaf.tasks import SimCfg, TaskCfg, load_task, stored_task
 
 TASKS = {"stand": "olaf_stand", "walk": "olaf_walk"}
+
+
+def physics_settings(tasks: dict[str, TaskCfg]) -> SimCfg:
+    """The physics both policies were trained with (one world runs one): decimation and solver
+    limits, which must agree between the tasks."""
+    keys = ("decimation", "solver_iterations", "solver_ls_iterations")
+    settings = {k: tuple(getattr(t.sim, n) for n in keys) for k, t in tasks.items()}
+    if len(set(settings.values())) > 1:
+        raise PolicyError(
+            f"the policies were trained with different physics ({', '.join(keys)}): {settings}"
+        )
+    return tasks["stand"].sim
 
 
 def task_config_of(policy) -> TaskCfg:
@@ -106,9 +119,6 @@ class Runtime:
     ):
         self.options = opt = options or RuntimeOptions()
         self.robot = robot = robot or load_robot()
-        self.actuators = NativeActuators(robot, show_motor_spec(robot))
-        self.model = self.actuators.model
-        self.data = mujoco.MjData(self.model)
         self.source = source or IdleSource()
         self.tasks = {k: load_task(t) for k, t in TASKS.items()}
         policies = dict(policies or {})
@@ -116,7 +126,12 @@ class Runtime:
             if p.kind != kind:
                 raise PolicyError(f"a {p.kind} policy was given as the {kind} policy")
             self.tasks[kind] = task_config_of(p)
-        self.dt = self.tasks["stand"].sim.decimation * self.model.opt.timestep
+        sim = physics_settings(self.tasks)
+        self.actuators = NativeActuators(robot, show_motor_spec(robot), decimation=sim.decimation)
+        self.model = self.actuators.model
+        set_solver_limits(self.model, sim.solver_iterations, sim.solver_ls_iterations)
+        self.data = mujoco.MjData(self.model)
+        self.dt = sim.decimation * self.model.opt.timestep
         self.generators = {
             k: build_generator(robot, k, self.tasks[k].reference, progress=False) for k in TASKS
         }

@@ -33,6 +33,12 @@ JAW, EYEBROW, LEFT_EYE_YAW, RIGHT_EYE_YAW, EYE_PITCH, EYELID = range(4, 10)
 # The mechanisms together: exact actuator state (what the servos' encoders read) and Jacobian.
 
 
+def _read_only(values) -> np.ndarray:
+    a = np.array(values)
+    a.flags.writeable = False
+    return a
+
+
 @dataclass
 class MechanismJacobian:
     """J = d a / d q of the show functions: diagonal (each actuator's own joint) plus, per arm,
@@ -42,8 +48,8 @@ class MechanismJacobian:
     diag: np.ndarray  # (10,)
     arm_swing: np.ndarray  # (2,) d a2 / d swing, left and right
 
-    rows = np.array([ARM["left"][1], ARM["right"][1]])  # the a2 rows
-    cols = np.array([ARM["left"][0], ARM["right"][0]])  # the swing columns
+    rows = _read_only([ARM["left"][1], ARM["right"][1]])  # the a2 rows
+    cols = _read_only([ARM["left"][0], ARM["right"][0]])  # the swing columns
 
     def apply(self, v: np.ndarray) -> np.ndarray:
         """J v (joint rates -> actuator rates)."""

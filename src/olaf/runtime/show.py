@@ -102,7 +102,8 @@ class ShowController:
 
     def _hold(self) -> None:
         """The policy step's first-order hold, laid out for its substeps: the targets (dec, 10),
-        their rate, and the jaw's feedforward at each substep's target."""
+        their rate, and the jaw's feedforward at each substep's target (so ``decimation`` and
+        ``feedforward`` take effect at the next ``set_targets`` or ``reset``)."""
         k = np.arange(1, self.decimation + 1)[:, None] / self.decimation
         step = self.target_new - self.target_prev
         self._targets = self.target_prev + k * step

@@ -81,9 +81,10 @@ def native_spec(
 ) -> tuple[mujoco.MjSpec, dict]:
     """The robot's MJCF (params applied) with the backbone as MuJoCo PD actuators, the show servos'
     kv on their joints, the Euler integrator and the recording sensors. ``gains``: the pipeline's
-    per-actuator kp, kd, tau_max (backbone order); ``spec``: the robot's spec to edit (default
-    ``robot.spec()``; the runtime's has the show servos as motors, whose kv is zero). Returns the
-    spec and the sensor names."""
+    per-actuator kp, kd, tau_max (backbone order); ``spec``: the robot's spec to edit, in place
+    and once (its recording sensors are added to it; default a fresh ``robot.spec()``; the
+    runtime's has the show servos as motors, whose kv is zero). Returns the spec and the sensor
+    names."""
     spec = robot.spec() if spec is None else spec
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     backbone = robot.groups["backbone"]

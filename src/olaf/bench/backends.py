@@ -112,7 +112,7 @@ def main(argv=None) -> list[dict]:
     )
     ap.add_argument("--tasks", nargs="+", default=["olaf_walk"])
     ap.add_argument("--worlds", type=int, nargs="+", default=list(WORLDS))
-    ap.add_argument("--steps", type=int, default=30, help="timed environment steps per row")
+    ap.add_argument("--steps", type=int, default=60, help="timed environment steps per row")
     ap.add_argument("--warmup", type=int, default=5)
     ap.add_argument("--iterations", type=int, default=2, help="timed PPO iterations per row")
     ap.add_argument("--json", type=Path, default=None)

@@ -635,3 +635,27 @@ def test_policies_trained_with_different_physics_cannot_share_the_world():
     other = dataclasses.replace(walk, sim=dataclasses.replace(walk.sim, solver_iterations=3))
     with pytest.raises(PolicyError, match="different physics"):
         physics_settings({"stand": stand, "walk": other})
+
+
+def test_the_logged_references_computed_at_once_are_the_ones_of_each_tick(robot):
+    """Learned policies do not read the reference, so the loop leaves each tick's to the log,
+    which evaluates a run's in one batched call per generator: the same poses as one call per
+    tick, through a switch from standing to walking."""
+    from olaf.runtime.loop import Runtime
+    from olaf.runtime.policy import shipped_onnx
+    from olaf.runtime.records import PendingReference
+
+    policies = {p.kind: p for p in map(Policy.load, shipped_onnx())}
+    assert set(policies) == {"stand", "walk"}
+    rt = Runtime(policies, source=ShowScript.load("demo"), robot=robot)
+    s = rt.run(6.0)  # the demo switches to walking at 4.5 s
+    assert [k for _, k in s.switches] == ["walk"]
+    entries = rt.log.reference_q
+    assert all(isinstance(e, PendingReference) for e in entries)
+    assert {e.generator for e in entries} == set(rt.generators.values())
+    batched = rt.log.arrays()["reference_q"]
+    assert batched.shape == (len(entries), 15)
+    for i in range(0, len(entries), 7):
+        e = entries[i]
+        one = e.generator(e.path_frame, e.command, e.phase).joint_pos[0].double().numpy()
+        np.testing.assert_allclose(batched[i], one, atol=1e-6, rtol=0)

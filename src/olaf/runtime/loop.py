@@ -43,7 +43,7 @@ from olaf.runtime.jaw_bench import measure_jaw_holding_torque
 from olaf.runtime.joystick import IdleSource
 from olaf.runtime.observation import MujocoEnvView, check_layout, check_term_scales
 from olaf.runtime.policy import Policy, PolicyError, ReferenceStandIn
-from olaf.runtime.records import RunSummary, TickLog, TickOutput
+from olaf.runtime.records import PendingReference, RunSummary, TickLog, TickOutput
 from olaf.runtime.show import ServoGains, ShowController, show_motor_spec
 from olaf.runtime.show_maps import fit_show_maps, region_from_robot
 from olaf.runtime.switching import (
@@ -288,8 +288,12 @@ class Runtime:
         self.switches.append((self.time, kind))
         return EngineEvent(self.time, "policy_switch", kind, f"from {old}")
 
-    def _policy_targets(self, kind: str, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(PD targets, reference joint positions) of one policy for the current state."""
+    def _policy_targets(
+        self, kind: str, g: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray | PendingReference]:
+        """(PD targets, reference joint positions) of one policy for the current state; the
+        reference is left to the log (``PendingReference``) unless the policy or the harness
+        reads it now."""
         view, policy = self.views[kind], self.policies[kind]
         view.path_frame = self.path_frame.clone()
         view.phase = self.phase.clone()
@@ -299,12 +303,17 @@ class Runtime:
         gen = self.generators[kind]
         # the reference one tick ahead: where the PD targets of this step should lead to
         phase_next = view.task_kind.next_phase(self.phase, self.dt, gen)
-        x = gen(self.path_frame, view.commands.command, phase_next)
-        if kind == self.mode:
-            self._ref_torso_z = float(x.torso_pos_w[0, 2])  # for the harness
-        ref = x.joint_pos[0].double().numpy()
+        inputs = (self.path_frame.clone(), view.commands.command.clone(), phase_next.clone())
+        ref: np.ndarray | PendingReference = PendingReference(gen, *inputs)
+        harness = self.options.harness and kind == self.mode
+        if policy.reads_reference or harness:
+            x = gen(*inputs)
+            if harness:
+                self._ref_torso_z = float(x.torso_pos_w[0, 2])
+            ref = x.joint_pos[0].double().numpy()
+        now = ref if isinstance(ref, np.ndarray) else None
         action = np.clip(
-            policy(obs, reference=ref), -policy.metadata.action_clip, policy.metadata.action_clip
+            policy(obs, reference=now), -policy.metadata.action_clip, policy.metadata.action_clip
         )
         view.actions.push(torch.as_tensor(action[None], dtype=torch.float32))
         return policy.targets(action), ref
@@ -344,7 +353,7 @@ class Runtime:
         with timer("physics"):
             view.contacts.clear()
             self.actuators.set_targets(targets)
-            z_ref = self._ref_torso_z
+            z_ref = self._ref_torso_z if self.options.harness else 0.0
             for k in range(self.actuators.decimation):
                 self.actuators.before_substep(k, self.data)
                 self.show.substep(k, self.data)
@@ -419,7 +428,7 @@ class Runtime:
         L.show_actuator_targets.append(self.show.target_new.copy())
         L.show_q.append(d.qpos[self.show.qpos_adr].copy())
         L.pd_targets.append(np.asarray(targets).copy())
-        L.reference_q.append(np.asarray(ref).copy())
+        L.reference_q.append(ref if isinstance(ref, PendingReference) else np.asarray(ref).copy())
         L.q.append(d.qpos[self.robot.qpos_ids("backbone")].copy())
         L.torso_pos.append(d.xpos[self.torso].copy())
         L.torso_up.append(_torso_up(d, self.torso))

@@ -109,6 +109,7 @@ class Policy:
     """A frozen policy: ``policy(obs)`` -> a_t (15,), float64 numpy in and out."""
 
     metadata: PolicyMetadata
+    reads_reference = False  # True: it needs ``reference`` (the joint reference) at every call
 
     def __call__(self, obs: np.ndarray, reference=None) -> np.ndarray:
         raise NotImplementedError
@@ -235,6 +236,8 @@ class OnnxPolicy(Policy):
 class ReferenceStandIn(Policy):
     """PD on the animation reference: a = (q_ref - q_default) / action_scale. Not a learned
     policy (see the module docstring); it reads the reference, not the observation."""
+
+    reads_reference = True
 
     def __init__(self, metadata: PolicyMetadata):
         self.metadata = metadata

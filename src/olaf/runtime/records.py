@@ -4,13 +4,49 @@ logged walk went against its command (``walked_distance``)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import torch
 
 from olaf.kinds import COMMAND_NAMES
 from olaf.runtime.animation import EngineEvent
 from olaf.runtime.mechanisms import JAW, upper_jaw_angle
+
+
+@dataclass(frozen=True)
+class PendingReference:
+    """A tick's reference joint pose, computed when the log is read: the generator and its
+    inputs (batch 1). A learned policy does not read the reference, so the loop leaves it to the
+    log, which evaluates all of a run's at once (``resolve_references``)."""
+
+    generator: Callable
+    path_frame: torch.Tensor  # (1, 3)
+    command: torch.Tensor  # (1, n)
+    phase: torch.Tensor  # (1,)
+
+
+def resolve_references(entries: list) -> np.ndarray:
+    """(T, 15) the reference joint positions of a log's entries: arrays as they are, pending ones
+    by one batched call per generator."""
+    out: list = list(entries)
+    pending: dict[int, list[int]] = {}
+    for i, e in enumerate(entries):
+        if isinstance(e, PendingReference):
+            pending.setdefault(id(e.generator), []).append(i)
+    with torch.inference_mode():
+        for rows in pending.values():
+            first = entries[rows[0]]
+            x = first.generator(
+                *(torch.cat([getattr(entries[i], k) for i in rows]) for k in _REFERENCE_INPUTS)
+            )
+            for i, q in zip(rows, x.joint_pos.double().numpy(), strict=True):
+                out[i] = q
+    return np.array(out)
+
+
+_REFERENCE_INPUTS = ("path_frame", "command", "phase")
 
 
 @dataclass
@@ -26,7 +62,8 @@ class TickLog:
     show_actuator_targets: list = field(default_factory=list)
     show_q: list = field(default_factory=list)  # measured functional joint positions
     pd_targets: list = field(default_factory=list)  # backbone (15)
-    reference_q: list = field(default_factory=list)  # backbone reference joint positions
+    # backbone reference joint positions (arrays or PendingReference: ``arrays`` resolves them)
+    reference_q: list = field(default_factory=list)
     q: list = field(default_factory=list)  # backbone joint positions
     torso_pos: list = field(default_factory=list)
     torso_up: list = field(default_factory=list)  # z component of the torso's z axis
@@ -39,7 +76,8 @@ class TickLog:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Every series as an array, plus the upper jaw's opening (4-bar FK of the jaw)."""
-        out = {k: np.array(v) for k, v in vars(self).items() if k != "events"}
+        out = {k: np.array(v) for k, v in vars(self).items() if k not in ("events", "reference_q")}
+        out["reference_q"] = resolve_references(self.reference_q)
         if len(self.show_q):
             out["upper_jaw"] = upper_jaw_angle(out["show_q"][:, JAW])
         return out

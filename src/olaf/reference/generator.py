@@ -124,21 +124,15 @@ class GridInterpolator:
                 weight_rate = weight_rate.reshape(-1, lo.shape[0])
             weight = (weight * corners).reshape(-1, lo.shape[0])
         v = self.table[index]
-        out = _blend(weight, v)
-        out_rate = None if rate is None else _blend(weight_rate, v)
+        out = torch.einsum("cn,cnd->nd", weight, v)
+        out_rate = None if rate is None else torch.einsum("cn,cnd->nd", weight_rate, v)
         if self.quat_cols is not None:  # blend the quaternions in one hemisphere
             q = v[..., self.quat_cols]
             sign = torch.where((q * q[:1]).sum(-1) < 0, -1.0, 1.0)
-            out[:, self.quat_cols] = _blend(weight * sign, q)
+            out[:, self.quat_cols] = torch.einsum("cn,cnd->nd", weight * sign, q)
             if out_rate is not None:
-                out_rate[:, self.quat_cols] = _blend(weight_rate * sign, q)
+                out_rate[:, self.quat_cols] = torch.einsum("cn,cnd->nd", weight_rate * sign, q)
         return out if rate is None else (out, out_rate)
-
-
-def _blend(weight: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
-    """sum over the corners c of weight (C, N) times rows (C, N, D): (N, D). Written as a product
-    and a sum, not an einsum, which on the CPU becomes a loop of N tiny matrix products."""
-    return (weight[..., None] * rows).sum(0)
 
 
 def _columns(spec: dict[str, int]) -> dict[str, slice]:

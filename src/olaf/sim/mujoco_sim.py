@@ -316,15 +316,13 @@ class MujocoSimulator(SimulatorBase):
         subtree CoMs, body velocities), world by world; the sole speeds from cvel."""
         v, s = self.views, self._state
         worlds = np.arange(self.num_worlds)[rows]
-        # rows is a slice after every step (no copy of the selection), indices after a reset
-        sel = rows if isinstance(rows, slice) else worlds
-        v.qpos.numpy()[sel] = s[sel, self._qpos_cols]
-        v.qvel.numpy()[sel] = s[sel, self._qvel_cols]
-        v.act.numpy()[sel] = s[sel, self._act_cols]
-        v.time.numpy()[sel] = s[sel, 0]
+        v.qpos.numpy()[worlds] = s[worlds][:, self._qpos_cols]
+        v.qvel.numpy()[worlds] = s[worlds][:, self._qvel_cols]
+        v.act.numpy()[worlds] = s[worlds][:, self._act_cols]
+        v.time.numpy()[worlds] = s[worlds, 0]
         qpos, qvel = s[:, self._qpos_cols], s[:, self._qvel_cols]
         write_kinematics(self._models, self._kin, qpos, qvel, worlds, v)
-        idx = sel if isinstance(sel, slice) else torch.as_tensor(worlds)
+        idx = torch.as_tensor(worlds)
         self.accum.foot_vz[idx] = sole_vz(v, idx, self._foot_body, self._foot_site, self._foot_root)
 
     # -----------------------------------------------------------------------------------------

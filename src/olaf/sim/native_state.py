@@ -71,9 +71,9 @@ def write_kinematics(models, d: mujoco.MjData, qpos, qvel, worlds: np.ndarray, v
         cvel[w] = dcv
 
 
-def sole_vz(views, idx: torch.Tensor | slice, foot_body, foot_site, foot_root) -> torch.Tensor:
-    """(worlds, 2) the soles' vertical speeds, in the worlds ``idx`` selects, from their bodies'
-    cvel, as the Warp backend's foot_velocity."""
+def sole_vz(views, idx: torch.Tensor, foot_body, foot_site, foot_root) -> torch.Tensor:
+    """(len(idx), 2) the soles' vertical speeds from their bodies' cvel, as the Warp backend's
+    foot_velocity."""
     v = views
     c = v.cvel[idx][:, foot_body]
     p = v.site_xpos[idx][:, foot_site] - v.subtree_com[idx][:, foot_root]

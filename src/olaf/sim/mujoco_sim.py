@@ -215,18 +215,14 @@ class MujocoSimulator(SimulatorBase):
         if len(derated):
             self.derated_reruns += len(derated)
             self._exact_substeps(derated, first[derated])
-        wp.launch(
-            native.thermal_substeps,
-            dim=(self.num_worlds, len(self._bb_ctrl)),
-            inputs=[
-                self.physics_dt,
-                self._rec_torque,
-                self._param["thermal_alpha"],
-                self._param["thermal_beta"],
-                self._param["thermal_T_ambient"],
-            ],
-            outputs=[self._temperature, self._torque, self._torque_sq_mean, self._temperature_rate],
-            device="cpu",
+        native.launch_thermal(
+            self.physics_dt,
+            self._rec_torque,
+            self._param,
+            self._temperature,
+            self._torque,
+            self._torque_sq_mean,
+            self._temperature_rate,
         )
         v.q_target_prev.copy_(v.q_target)
         self._state[:] = self._out_state[:, -1]
@@ -288,13 +284,7 @@ class MujocoSimulator(SimulatorBase):
                 state[j] = self._state[world] if k == 0 else self._out_state[world, k - 1]
             active = np.flatnonzero(start <= k)
             qd.numpy()[:] = state[:, self._qvel_cols][:, self._bb_dof]
-            wp.launch(
-                native.derated_band,
-                dim=qd.shape,
-                inputs=[qd, rows["tau_max"], rows["vel_derate"], rows["vel_max"]],
-                outputs=[lower, upper],
-                device="cpu",
-            )
+            native.launch_derated_band(qd, rows, lower, upper)
             lo, hi = lower.numpy(), upper.numpy()
             models = [self._models[worlds[j]] for j in active]
             for j, model in zip(active, models, strict=True):

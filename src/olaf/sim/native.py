@@ -321,6 +321,38 @@ def thermal_substeps(
     temperature_rate[w, i] = (t - t_start) / (dt * float(n))
 
 
+def launch_derated_band(joint_vel, params: dict, lower, upper) -> None:
+    """``derated_band`` for these worlds' joint speeds (n, nact) into ``lower``/``upper``;
+    ``params``: tau_max, vel_derate, vel_max arrays of the same worlds."""
+    wp.launch(
+        derated_band,
+        dim=joint_vel.shape,
+        inputs=[joint_vel, params["tau_max"], params["vel_derate"], params["vel_max"]],
+        outputs=[lower, upper],
+        device="cpu",
+    )
+
+
+def launch_thermal(
+    dt: float, torque, params: dict, temperature, last_torque, torque_sq_mean, temperature_rate
+) -> None:
+    """``thermal_substeps`` over the recorded torques (n, decimation, nact), with the thermal
+    parameters of ``params``."""
+    wp.launch(
+        thermal_substeps,
+        dim=temperature.shape,
+        inputs=[
+            dt,
+            torque,
+            params["thermal_alpha"],
+            params["thermal_beta"],
+            params["thermal_T_ambient"],
+        ],
+        outputs=[temperature, last_torque, torque_sq_mean, temperature_rate],
+        device="cpu",
+    )
+
+
 # ---------------------------------------------------------------------------------------------
 # One world stepped from Python.
 
@@ -415,14 +447,7 @@ class NativeActuators:
         derated = bool(np.any(np.abs(qd) > self._vel_derate))
         if derated or self._banded:  # a band to set, or one to lift
             self._np["qd"][0] = qd
-            p = self._param
-            wp.launch(
-                derated_band,
-                dim=(1, len(self._bb)),
-                inputs=[self._qd, p["tau_max"], p["vel_derate"], p["vel_max"]],
-                outputs=[self._lower, self._upper],
-                device="cpu",
-            )
+            launch_derated_band(self._qd, self._param, self._lower, self._upper)
             write_forcerange(self.model, self.layout, self._np["lower"][0], self._np["upper"][0])
             self._banded = derated
 
@@ -432,19 +457,14 @@ class NativeActuators:
 
     def finish(self) -> None:
         """The thermal model over the policy step's recorded torques."""
-        p = self._param
-        wp.launch(
-            thermal_substeps,
-            dim=(1, len(self._bb)),
-            inputs=[
-                self.physics_dt,
-                self._rec_torque,
-                p["thermal_alpha"],
-                p["thermal_beta"],
-                p["thermal_T_ambient"],
-            ],
-            outputs=[self._temperature, self._torque, self._torque_sq_mean, self._temperature_rate],
-            device="cpu",
+        launch_thermal(
+            self.physics_dt,
+            self._rec_torque,
+            self._param,
+            self._temperature,
+            self._torque,
+            self._torque_sq_mean,
+            self._temperature_rate,
         )
 
     def step(self, data: mujoco.MjData, target: np.ndarray | None = None) -> None:

@@ -111,6 +111,16 @@ def test_scalar_and_batched_loop_closures_agree():
         np.testing.assert_allclose(link.residual_scalar(0.3, -0.2), batched, atol=1e-15)
 
 
+def test_the_costume_torque_in_plain_floats_is_the_batched_one():
+    """The 600 Hz path's scalar twin (``torque_at``) of the costume model, across the jaw's range
+    and past the wrinkle onset, where the folding term starts."""
+    costume = CostumeModel()
+    q = np.linspace(-0.1, 0.7, 33)
+    scalar = [costume.torque_at(float(x)) for x in q]
+    np.testing.assert_allclose(scalar, costume.torque(q), atol=1e-12, rtol=0)
+    assert (q > costume.wrinkle_onset).any() and (q < costume.wrinkle_onset).any()
+
+
 def test_mechanism_jacobian_matches_finite_differences(region):
     mech = ShowMechanisms()
     q = np.array([0.4, 0.6, -0.7, 0.1, 0.2, 0.05, 0.3, -0.3, 0.2, 0.7])

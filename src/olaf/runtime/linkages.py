@@ -292,22 +292,19 @@ class SphericalFiveBar:
         )
 
     def residual_scalar(self, s: float, p: float, a2: float):
-        """residual() for one configuration in plain floats (the 600 Hz path: no numpy calls)."""
-        (x, y, z), par, perp, cross, cos_gamma = self._frame
+        """residual() for one configuration in plain floats (the 600 Hz path: no numpy calls,
+        each product written out: this runs a few times per physics substep)."""
+        (x, y, z), (p0, p1, p2), (q0, q1, q2), (k0, k1, k2), cos_gamma = self._frame
         cp, sp, cs, ss = math.cos(p), math.sin(p), math.cos(s), math.sin(s)
-        ry, rz = cp * y - sp * z, sp * y + cp * z  # R_x(p) v0
-        dry, drz = -sp * y - cp * z, cp * y - sp * z  # d/dp
-        v = (cs * x + ss * rz, ry, -ss * x + cs * rz)
-        v_s = (-ss * x + cs * rz, 0.0, -cs * x - ss * rz)  # dv/ds
-        v_p = (ss * drz, dry, cs * drz)  # dv/dp
+        ry, rz = cp * y - sp * z, sp * y + cp * z  # R_x(p) v0; its d/dp is (-rz, ry)
+        vx, vz = cs * x + ss * rz, -ss * x + cs * rz  # v = R_y(s) R_x(p) v0 = (vx, ry, vz)
         ca, sa = math.cos(a2), math.sin(a2)
-        w2 = tuple(par[i] + ca * perp[i] + sa * cross[i] for i in range(3))
-        w2_a = tuple(-sa * perp[i] + ca * cross[i] for i in range(3))  # dw2/da2
-
-        def dot(a, b):
-            return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-        return dot(v, w2) - cos_gamma, dot(v_s, w2), dot(v_p, w2), dot(v, w2_a)
+        w0, w1, w2 = p0 + ca * q0 + sa * k0, p1 + ca * q1 + sa * k1, p2 + ca * q2 + sa * k2
+        c = vx * w0 + ry * w1 + vz * w2 - cos_gamma
+        dc_ds = vz * w0 - vx * w2  # dv/ds = (vz, 0, -vx)
+        dc_dp = ss * ry * w0 - rz * w1 + cs * ry * w2  # dv/dp = (ss ry, -rz, cs ry)
+        dc_da2 = vx * (ca * k0 - sa * q0) + ry * (ca * k1 - sa * q1) + vz * (ca * k2 - sa * q2)
+        return c, dc_ds, dc_dp, dc_da2
 
     def actuator_warm(self, s: float, p: float, a2_guess: float, tol: float = 1e-9):
         """a2 by Newton from a nearby solution (the runtime's 600 Hz path), with the slopes

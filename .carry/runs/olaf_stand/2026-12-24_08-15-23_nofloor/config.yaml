@@ -1,10 +1,11 @@
 task:
+  version: 2
   name: olaf_stand
   kind: stand
   episode_length_s: 20.0
   sim: {num_envs: 8192, num_envs_cpu: 64, device: 'cuda:0', backend: auto, threads: null,
     decimation: 12, nconmax: null, njmax: null, seed: 1, reset_by_mask: null, compile: false,
-    cuda_graph: false, inertia_constants_every: 24, reset_pool_every: 0, solver_iterations: null,
+    cuda_graph: true, inertia_constants_every: 24, reset_pool_every: 0, solver_iterations: null,
     solver_ls_iterations: null}
   terrain: {kind: flat, roughness_m: 0.02, bump_size_m: 0.4, size_m: 20.0, resolution_m: 0.05,
     seed: 0}
@@ -103,11 +104,11 @@ task:
           clip: null
           params: {}
         neck_temperature:
-          func: ''
+          func: temperature
           scale: 1.0
           noise: 0.07
           clip: null
-          params: {}
+          params: {joints: neck}
         control_input:
           func: ''
           scale: 1.0
@@ -160,11 +161,11 @@ task:
           clip: null
           params: {}
         neck_temperature:
-          func: ''
+          func: temperature
           scale: 1.0
           noise: 0.0
           clip: null
-          params: {}
+          params: {joints: neck}
         control_input:
           func: ''
           scale: 1.0
@@ -247,20 +248,20 @@ task:
       params: {}
     leg_joint_position:
       weight: 15.0
-      func: ''
-      params: {}
+      func: joint_position
+      params: {joints: legs}
     neck_joint_position:
       weight: 40.0
-      func: ''
-      params: {}
+      func: joint_position
+      params: {joints: neck}
     leg_joint_velocity:
       weight: 0.001
-      func: ''
-      params: {}
+      func: joint_velocity
+      params: {joints: legs}
     neck_joint_velocity:
       weight: 0.5
-      func: ''
-      params: {}
+      func: joint_velocity
+      params: {joints: neck}
     contact:
       weight: 2.0
       func: ''
@@ -279,24 +280,24 @@ task:
       params: {}
     leg_action_rate:
       weight: 2.0
-      func: ''
-      params: {}
+      func: action_rate
+      params: {joints: legs}
     neck_action_rate:
       weight: 5.0
-      func: ''
-      params: {}
+      func: action_rate
+      params: {joints: neck}
     leg_action_acceleration:
       weight: 0.5
-      func: ''
-      params: {}
+      func: action_acceleration
+      params: {joints: legs}
     neck_action_acceleration:
       weight: 15.0
-      func: ''
-      params: {}
+      func: action_acceleration
+      params: {joints: neck}
     neck_temperature:
       weight: 2.0
-      func: ''
-      params: {t_max: 80.0, gamma: 0.312}
+      func: temperature_barrier
+      params: {joints: neck, t_max: 80.0, gamma: 0.312}
     joint_limits:
       weight: 0.5
       func: ''
@@ -380,7 +381,7 @@ train:
   device: cuda:0
   run_name: nofloor
   log_root: runs
-  resume: runs/olaf_stand/2026-12-24_08-15-23_nofloor/model_437.pt
+  resume: runs/olaf_stand/2026-12-24_08-15-23_nofloor/model_845.pt
   ppo: {num_learning_epochs: 5, num_mini_batches: 4, clip_param: 0.2, gamma: 0.99,
     lam: 0.95, value_loss_coef: 1.0, entropy_coef: 0.0, learning_rate: 0.001, critic_learning_rate: 0.0001,
     max_grad_norm: 1.0, use_clipped_value_loss: true, schedule: adaptive, desired_kl: 0.01,

@@ -346,6 +346,20 @@ def test_eval_setting_is_the_nominal_robot_without_pushes():
     assert pushed.events["push_torso"].enabled and pushed.events["push_torso"].interval_s == (2, 3)
 
 
+def test_a_gpu_run_trained_with_the_recorded_step_evaluates_on_the_cpu():
+    # sim.cuda_graph is a CUDA speed switch stored with a GPU run, not part of the task
+    from olaf.config import ConfigError
+    from olaf.env import OlafEnv
+    from olaf.eval.common import eval_task
+    from olaf.tasks import load_task
+
+    gpu_run = load_task("olaf_stand", ["sim.cuda_graph=true", "sim.reset_by_mask=true"])
+    assert not eval_task(gpu_run, 10.0, device="cpu").sim.cuda_graph
+    assert eval_task(gpu_run, 10.0, device="cuda:0").sim.cuda_graph
+    with pytest.raises(ConfigError, match="needs a CUDA device"):  # asked for here: refused
+        OlafEnv(gpu_run, num_envs=1, device="cpu")
+
+
 def test_tracking_runs_end_to_end(tiny, tmp_path, capsys):
     r = run_eval(
         "tracking",

@@ -324,3 +324,13 @@ def test_a_run_resumes_on_this_machine_not_on_the_device_it_was_started_on(tmp_p
     assert train.device == "auto" and task.sim.device == "auto"
     task, train, _ = resolve_configs([f"resume={run_dir}", "device=cpu", "sim.device=cpu"])
     assert train.device == "cpu" and task.sim.device == "cpu"
+
+
+def test_a_gpu_run_with_the_recorded_step_resumes_on_a_cpu_without_it():
+    from olaf.rl.train import on_this_machine
+    from olaf.sim import default_device
+    from olaf.tasks import load_task
+
+    gpu_run = load_task("olaf_stand", ["sim.cuda_graph=true", "sim.reset_by_mask=true"])
+    here = on_this_machine(gpu_run)
+    assert here.sim.cuda_graph == default_device().startswith("cuda")

@@ -281,7 +281,9 @@ class OlafEnv:
         if not wanted:
             return False
         if self.device.type != "cuda":
-            raise ConfigError(f"sim.cuda_graph=true needs a CUDA device, not {self.device}")
+            raise ConfigError(
+                f"sim.cuda_graph=true needs a CUDA device, not {self.device} (sim.cuda_graph=false)"
+            )
         if not self.reset_by_mask:
             raise ConfigError("sim.cuda_graph=true needs sim.reset_by_mask (a graph has no branch)")
         return True

@@ -258,6 +258,15 @@ def task_path(name: str):
     return path
 
 
+def for_device(cfg: TaskCfg, device: str) -> TaskCfg:
+    """``cfg`` to run on ``device`` ("cpu", "cuda:0"). The recorded step (``sim.cuda_graph``) that a
+    stored GPU run was trained with is a CUDA speed switch, not part of the task: elsewhere it is
+    off, so a GPU run evaluates, plays and resumes on a CPU."""
+    if cfg.sim.cuda_graph and not device.startswith("cuda"):
+        return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, cuda_graph=False))
+    return cfg
+
+
 def stored_task(stored: dict, source: str = "the checkpoint") -> TaskCfg:
     """A task config stored by a checkpoint, an export or a run's config.yaml (``source``, for
     the message), from any earlier version of the code (``olaf.task_migration``); ConfigError

@@ -43,7 +43,8 @@ from olaf.rl.checkpoint import (
 from olaf.rl.pretrain import pretrain_on_reference
 from olaf.rl.runner import OlafRunner, init_distributed, iterations_logged
 from olaf.rl.vecenv import OlafVecEnv
-from olaf.tasks import TaskCfg, available_tasks, load_task, stored_task
+from olaf.sim import default_device
+from olaf.tasks import TaskCfg, available_tasks, for_device, load_task, stored_task
 from olaf.train_cfg import GPU_MAX_ITERATIONS, TrainCfg, max_iterations
 
 TRAIN_KEYS = tuple(f.name for f in dataclasses.fields(TrainCfg))
@@ -109,9 +110,11 @@ def on_this_machine(cfg: TaskCfg) -> TaskCfg: ...
 def on_this_machine(cfg: TrainCfg | TaskCfg) -> TrainCfg | TaskCfg:
     """A stored config with its device back at "auto": a run records the device it was started
     on (a resolved "cpu" or "cuda:0"), but where it continues is this machine's, so a run begun
-    on a laptop goes on on the GPU (and back); ``device=`` / ``sim.device=`` still choose."""
+    on a laptop goes on on the GPU (and back); ``device=`` / ``sim.device=`` still choose. A
+    GPU run's recorded step (``sim.cuda_graph``) is off where this machine has no GPU."""
     if isinstance(cfg, TrainCfg):
         return dataclasses.replace(cfg, device="auto")
+    cfg = for_device(cfg, default_device())
     return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, device="auto"))
 
 

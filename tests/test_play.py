@@ -176,6 +176,31 @@ def test_the_shipped_standing_policy_stands_in_the_evaluation_setting():
     assert neck_max < 55.0, line
 
 
+def test_a_gpu_run_with_the_recorded_step_plays_on_the_cpu_with_its_disturbances_too():
+    # --disturb plays the task as trained, outside the evaluation setting: the recorded step a
+    # GPU run stores (sim.cuda_graph, a CUDA speed switch) is off on the CPU there as well
+    from olaf.paths import POLICY_DIR
+
+    if not (POLICY_DIR / "olaf_stand.pt").exists():
+        pytest.skip("no standing policy shipped")
+    gpu = ["sim.cuda_graph=true", "sim.reset_by_mask=true"]
+    for setting in ([], ["--disturb"]):
+        out = run(
+            "play.py",
+            "olaf_stand",
+            *setting,
+            "--seconds",
+            "0.2",
+            "--worlds",
+            "1",
+            "--no-rerun",
+            "--device",
+            "cpu",
+            *gpu,
+        )
+        assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
+
+
 # ---------------------------------------------------------------------------------------------
 # Bad options and faults: one line, nothing lost or overwritten.
 

@@ -32,7 +32,6 @@ from olaf.rl.checkpoint import (
     task_config,
 )
 from olaf.rl.export import load_actor, read_torchscript
-from olaf.sim import default_device
 from olaf.tasks import for_device, load_task, stored_task
 
 RANDOMIZATION_EVENTS = (
@@ -172,7 +171,7 @@ def eval_task(
         elif name == "initial_temperatures":
             params.update(neck=[neck_T0, neck_T0], legs=[legs_T0, legs_T0])
         events[name] = dataclasses.replace(ev, enabled=enabled, params=params, interval_s=interval)
-    cfg = for_device(cfg, default_device() if device == "auto" else device)
+    cfg = for_device(cfg, device)
     sim = dataclasses.replace(cfg.sim, device=device, seed=seed)
     return dataclasses.replace(cfg, events=events, sim=sim, episode_length_s=float(seconds) + 60.0)
 

@@ -45,6 +45,7 @@ from olaf.rl.checkpoint import (
 from olaf.rl.export import export_policy, load_actor, read_torchscript
 from olaf.rl.runner import resolve_device
 from olaf.runtime.__main__ import main as runtime_main
+from olaf.tasks import for_device
 from olaf.viz import GHOST_RGBA, ReferenceKinematics, RerunLog, recording_path
 
 
@@ -118,6 +119,7 @@ def main(argv: list[str]) -> int:
 
     device = resolve_device(args.device)
     cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, device=device))
+    cfg = for_device(cfg, device)  # --disturb does not pass through eval_task
     if not args.disturb:
         # episodes outlast any play, as in the evaluation (a fall still restarts the world)
         cfg = eval_task(cfg, seconds=args.seconds or 600.0, device=device, seed=cfg.sim.seed)
